@@ -1,0 +1,25 @@
+//! # tmpd-geom — scenes and exact geometry
+//!
+//! - [`Scene`]: rectangular [`Bounds`] and [`Obstacle`]s ([`Shape::Circle`], [`Shape::Box`]),
+//!   loaded from and saved to the design's JSON format with strict validation ([`GeomError`] names
+//!   the field, e.g. `obstacles[3].radius`).
+//! - Signed distances with analytic gradients ([`Shape::sdf_grad`], [`Scene::sdf_grad`]) and exact
+//!   segment queries ([`Shape::segment_sdf`], [`Scene::segment_is_free`]): no point sampling.
+//! - The paper's base maps ([`base_map`]), its random benchmark scenes ([`random_scene`]) and
+//!   lifelong trials ([`sample_trial`]), all deterministic for a seed.
+
+mod error;
+mod generate;
+mod json;
+mod maps;
+pub mod query;
+mod scene;
+mod trial;
+mod vec2;
+
+pub use error::GeomError;
+pub use generate::{SceneGenConfig, random_scene};
+pub use maps::{BASE_MAPS, base_map};
+pub use scene::{Bounds, Obstacle, Scene, Shape, path_from_json_str, path_to_json_string};
+pub use trial::{Trial, TrialConfig, sample_trial};
+pub use vec2::{Vec2, polyline_length};

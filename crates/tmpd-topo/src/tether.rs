@@ -1,0 +1,171 @@
+//! [`TetherState`]: the anchor, the executed history, its exact homotopy class and taut tether,
+//! updated incrementally as segments are appended.
+
+use crate::freespace::{FreeSpace, HomotopyKey, reduce_push};
+use crate::funnel::{Funnel, Side};
+use crate::{TopoError, winding_vector};
+use std::sync::Arc;
+use tmpd_geom::{Vec2, polyline_length};
+
+/// One level of the sleeve above the first triangle: the portal crossed to reach it.
+#[derive(Clone, Copy, Debug)]
+struct Level {
+    left: u32,
+    right: u32,
+    /// Funnel undo mark taken before this portal was added.
+    mark: usize,
+}
+
+/// The tether of a robot: anchor, executed history, and the state from which its taut
+/// configuration and exact homotopy class follow.
+///
+/// Appending a polyline walks only the triangles that polyline crosses: levels are pushed, or
+/// popped (restoring the funnel) when the path steps back, so `Hom(hist ∪ τ) = Hom(Hom(hist) ∪ τ)`
+/// holds by construction and a step costs what it crosses, not the whole history. Cloning is a
+/// plain copy, which is how callers try a candidate without committing it.
+#[derive(Clone, Debug)]
+pub struct TetherState {
+    space: Arc<FreeSpace>,
+    history: Vec<Vec2>,
+    /// The reduced sleeve: free triangles from the anchor's to the robot's.
+    sleeve: Vec<u32>,
+    levels: Vec<Level>,
+    funnel: Funnel,
+    winding: Vec<f64>,
+}
+
+impl TetherState {
+    /// A tether anchored at `anchor` with the robot at the anchor.
+    pub fn new(space: Arc<FreeSpace>, anchor: Vec2) -> Result<Self, TopoError> {
+        let t = space.locate(anchor)?;
+        let winding = vec![0.0; space.centers().len()];
+        Ok(Self { space, history: vec![anchor], sleeve: vec![t], levels: Vec::new(), funnel: Funnel::new(anchor), winding })
+    }
+
+    /// The tether after the robot executed `path` from its first point (the anchor).
+    pub fn from_path(space: Arc<FreeSpace>, path: &[Vec2]) -> Result<Self, TopoError> {
+        let mut s = Self::new(space, *path.first().ok_or(TopoError::EmptyPath)?)?;
+        s.extend(&path[1..])?;
+        Ok(s)
+    }
+
+    /// Appends the motion from the robot's position through `points` (a leading point equal to
+    /// the current position is skipped). On error the state is unchanged; segment indices in the
+    /// error count from the robot's current position.
+    pub fn extend(&mut self, points: &[Vec2]) -> Result<(), TopoError> {
+        let start = self.end();
+        let points = if points.first() == Some(&start) { &points[1..] } else { points };
+        if points.is_empty() {
+            return Ok(());
+        }
+        // Walk first, commit after: an error leaves the state as it was.
+        let mut crossings = Vec::new();
+        let mut t = *self.sleeve.last().unwrap_or(&0);
+        let mut prev = start;
+        for (i, &q) in points.iter().enumerate() {
+            t = self.space.walk(prev, q, t, i, &mut |from, to, edge| crossings.push((from, to, edge)))?;
+            prev = q;
+        }
+        for (from, to, edge) in crossings {
+            self.cross(from, to, edge);
+        }
+        let mut seg = Vec::with_capacity(points.len() + 1);
+        seg.push(start);
+        seg.extend_from_slice(points);
+        for (w, d) in self.winding.iter_mut().zip(winding_vector(&seg, self.space.centers())) {
+            *w += d;
+        }
+        self.history.extend_from_slice(points);
+        Ok(())
+    }
+
+    /// Crossing from triangle `from` into `to` through `from`'s edge `edge`.
+    fn cross(&mut self, from: u32, to: u32, edge: usize) {
+        let space = &*self.space;
+        let vert = |v: u32| space.vertex(v);
+        if reduce_push(&mut self.sleeve, to) {
+            if let Some(level) = self.levels.pop() {
+                self.funnel.undo_to(level.mark);
+            }
+            return;
+        }
+        // Leaving `from` across its edge u→v (interior on the left), v is on the traveller's left.
+        let tri = space.triangle(from);
+        let (right, left) = (tri[edge], tri[(edge + 1) % 3]);
+        let mark = self.funnel.mark();
+        match self.levels.last() {
+            None => {
+                self.funnel.add(Side::Left, left, &vert);
+                self.funnel.add(Side::Right, right, &vert);
+            }
+            Some(prev) if prev.left == left => self.funnel.add(Side::Right, right, &vert),
+            Some(prev) if prev.right == right => self.funnel.add(Side::Left, left, &vert),
+            // Consecutive portals are two edges of one triangle and always share an endpoint.
+            Some(_) => unreachable!("consecutive portals share no vertex"),
+        }
+        self.levels.push(Level { left, right, mark });
+    }
+
+    /// The anchor.
+    pub fn anchor(&self) -> Vec2 {
+        self.history[0]
+    }
+
+    /// The robot's current position (end of the history).
+    pub fn end(&self) -> Vec2 {
+        *self.history.last().unwrap_or(&self.history[0])
+    }
+
+    /// The executed history, anchor first.
+    pub fn history(&self) -> &[Vec2] {
+        &self.history
+    }
+
+    /// The triangulated free space this tether lives in.
+    pub fn space(&self) -> &Arc<FreeSpace> {
+        &self.space
+    }
+
+    /// Winding vector of the history (equal to that of the taut tether: same class, same ends).
+    pub fn winding(&self) -> &[f64] {
+        &self.winding
+    }
+
+    /// `max_i |W_i|` of the history.
+    pub fn max_abs_winding(&self) -> f64 {
+        crate::max_abs(&self.winding)
+    }
+
+    /// Whether the tether winds `≥ threshold` around some obstacle.
+    pub fn is_tangled(&self, threshold: f64) -> bool {
+        crate::is_tangled(&self.winding, threshold)
+    }
+
+    /// The exact homotopy class of the history.
+    pub fn homotopy_key(&self) -> HomotopyKey {
+        HomotopyKey(self.sleeve.clone())
+    }
+
+    /// The taut tether: the shortest path from the anchor to the robot homotopic to the history.
+    pub fn taut(&self) -> Vec<Vec2> {
+        let mut out = Vec::new();
+        self.taut_into(&mut out);
+        out
+    }
+
+    /// [`TetherState::taut`] into a reused buffer.
+    pub fn taut_into(&self, out: &mut Vec<Vec2>) {
+        let space = &*self.space;
+        self.funnel.path_to(self.end(), &|v| space.vertex(v), out);
+    }
+
+    /// Length of the taut tether.
+    pub fn taut_length(&self) -> f64 {
+        polyline_length(&self.taut())
+    }
+}
+
+/// The taut tether of a polyline (shortest homotopic path with the same endpoints).
+pub fn taut_tether(space: Arc<FreeSpace>, path: &[Vec2]) -> Result<Vec<Vec2>, TopoError> {
+    Ok(TetherState::from_path(space, path)?.taut())
+}
