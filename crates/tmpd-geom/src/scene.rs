@@ -154,9 +154,21 @@ impl Scene {
         v
     }
 
-    /// The scene as pretty-printed JSON.
+    /// The scene as JSON text, one obstacle per line.
     pub fn to_json_string(&self) -> String {
-        serde_json::to_string_pretty(&self.to_json_value()).unwrap_or_default()
+        let v = self.to_json_value();
+        let compact = |v: &Value| serde_json::to_string(v).unwrap_or_default();
+        let mut s = String::from("{\n");
+        for (k, x) in v.as_object().into_iter().flatten() {
+            if k == "obstacles" {
+                let items: Vec<String> = x.as_array().into_iter().flatten().map(|o| format!("    {}", compact(o))).collect();
+                s += &format!("  \"obstacles\": [\n{}\n  ],\n", items.join(",\n"));
+            } else {
+                s += &format!("  {}: {},\n", compact(&Value::String(k.clone())), compact(x));
+            }
+        }
+        s.truncate(s.len() - 2);
+        s + "\n}"
     }
 
     /// Signed distance to the nearest obstacle inflated by `inflate`, with that obstacle's index

@@ -1,12 +1,12 @@
 //! The free space of a scene as a constrained Delaunay triangulation, and walks of paths through it.
 //!
-//! Circles become inscribed regular polygons whose chords dip at most `sagitta` into the circle
-//! (so every polygon vertex lies on the circle and no taut chord enters it by more than that),
-//! boxes keep their corners, and every obstacle is shrunk by a tiny `shrink` so that a path that
-//! grazes an obstacle (clearance exactly 0) never touches a triangulation vertex or a constraint
-//! edge. All vertices then lie on obstacle or outer boundaries, so the dual graph of the free
-//! triangles has exactly one independent cycle per hole: a path's sequence of crossed triangles
-//! with immediate back-and-forth moves cancelled (the *sleeve*) is its exact homotopy class
+//! Each obstacle becomes a convex polygon slightly *inside* it: a circle of radius `r` an n-gon of
+//! radius `r − depth`, a box its corners pulled in by `depth`. A path that touches an obstacle
+//! (clearance 0, or dipping in by less than `depth`) therefore never meets a triangulation vertex
+//! or a constraint edge, so walks are never degenerate. All vertices lie on obstacle or outer
+//! boundaries, so the dual graph of the free triangles has one independent cycle per hole: a
+//! path's sequence of crossed triangles with immediate back-and-forth moves cancelled (the
+//! *sleeve*) is its exact homotopy class
 //! (see `shared/notes/taut-tether.md`).
 
 use crate::TopoError;
@@ -21,21 +21,32 @@ const NONE: u32 = u32::MAX;
 const OUTSIDE: u32 = u32::MAX - 1;
 
 /// How obstacles are turned into polygons.
+///
+/// The taut tether bends at the polygon vertices *pushed back onto the obstacle* (a circle's n-gon
+/// vertices moved out to radius `r`, a box's true corners), so every bend lies on the obstacle and a
+/// chord between two bends on a circle dips into it by at most `sagitta`. With `depth ≥ 2·sagitta`
+/// those chords stay outside the walking polygons, so a taut tether is itself a valid input path
+/// (the taut tether of a taut tether is itself).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FreeSpaceConfig {
-    /// Maximum depth of a circle polygon's chord inside the circle (≤ 1e-4 keeps taut tethers
-    /// within the required tolerance).
+    /// Maximum depth of a taut chord inside a circle (the arc's chord error).
     pub sagitta: f64,
-    /// Obstacles are shrunk (and the bounds grown) by this fraction of the scene size.
-    pub shrink: f64,
+    /// How far inside each obstacle its walking polygon lies.
+    pub depth: f64,
+    /// The bounds are grown by this fraction of the scene size, so points on them count as inside.
+    pub bounds_margin: f64,
 }
 
 impl Default for FreeSpaceConfig {
     fn default() -> Self {
-        Self { sagitta: 5e-5, shrink: 1e-7 }
+        Self { sagitta: 4e-5, depth: 8.5e-5, bounds_margin: 1e-9 }
     }
 }
+
+/// How deep a path may dip into an obstacle and still be accepted: the tether model's own chord
+/// tolerance (`FreeSpaceConfig::sagitta`, with a margin), so a taut tether is a valid path.
+pub const PATH_TOLERANCE: f64 = 5e-5;
 
 /// Exact orientation: > 0 when `a, b, c` turn counter-clockwise.
 pub(crate) fn orient(a: Vec2, b: Vec2, c: Vec2) -> f64 {
@@ -45,7 +56,10 @@ pub(crate) fn orient(a: Vec2, b: Vec2, c: Vec2) -> f64 {
 /// The triangulated workspace of one scene. Build it once per scene and share it (`Arc`).
 pub struct FreeSpace {
     cdt: ConstrainedDelaunayTriangulation<Point2<f64>>,
+    /// Walking positions of the vertices (inside the obstacles).
     verts: Vec<Vec2>,
+    /// Where a tether bending at each vertex is drawn (on the obstacle).
+    verts_out: Vec<Vec2>,
     tris: Vec<[u32; 3]>,
     /// Neighbour across edge `i` (from vertex `i` to vertex `i+1`), or `NONE` on the hull.
     nbrs: Vec<[u32; 3]>,
@@ -63,23 +77,26 @@ impl std::fmt::Debug for FreeSpace {
     }
 }
 
-/// Vertices of an obstacle's polygon, counter-clockwise.
-fn polygon(shape: &Shape, cfg: &FreeSpaceConfig, shrink: f64) -> Vec<Vec2> {
+/// An obstacle's walking polygon (counter-clockwise) and, per vertex, where a tether bending there
+/// is drawn (the vertex pushed back onto the obstacle).
+fn polygon(shape: &Shape, cfg: &FreeSpaceConfig) -> (Vec<Vec2>, Vec<Vec2>) {
     match *shape {
         Shape::Circle { center, radius } => {
-            let r = (radius - shrink).max(radius * 0.5);
-            let half_angle = (1.0 - (cfg.sagitta / r).min(1.0)).acos();
+            let half_angle = (1.0 - (cfg.sagitta / radius).min(1.0)).acos();
             let n = ((std::f64::consts::PI / half_angle).ceil() as usize).max(8);
-            (0..n)
-                .map(|k| {
-                    let t = std::f64::consts::TAU * k as f64 / n as f64;
-                    center + Vec2::new(t.cos(), t.sin()) * r
-                })
-                .collect()
+            let r_in = (radius - cfg.depth).max(radius * 0.5);
+            let dirs = (0..n).map(|k| {
+                let t = std::f64::consts::TAU * k as f64 / n as f64;
+                Vec2::new(t.cos(), t.sin())
+            });
+            dirs.map(|d| (center + d * r_in, center + d * radius)).unzip()
         }
-        Shape::Box { center, half_extents } => {
-            let h = Vec2::new((half_extents.x - shrink).max(half_extents.x * 0.5), (half_extents.y - shrink).max(half_extents.y * 0.5));
-            vec![center - h, center + Vec2::new(h.x, -h.y), center + h, center + Vec2::new(-h.x, h.y)]
+        Shape::Box { center, half_extents: h } => {
+            let h_in = Vec2::new((h.x - cfg.depth).max(h.x * 0.5), (h.y - cfg.depth).max(h.y * 0.5));
+            [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                .into_iter()
+                .map(|(sx, sy)| (center + Vec2::new(sx * h_in.x, sy * h_in.y), center + Vec2::new(sx * h.x, sy * h.y)))
+                .unzip()
         }
     }
 }
@@ -97,17 +114,19 @@ impl FreeSpace {
     /// Triangulates the scene's free space.
     pub fn with_config(scene: &Scene, cfg: &FreeSpaceConfig) -> Result<Self, TopoError> {
         let size = scene.bounds.size();
-        let shrink = cfg.shrink * size.x.max(size.y);
+        let margin = cfg.bounds_margin * size.x.max(size.y);
         let tri_err = |e: spade::InsertionError| TopoError::Triangulation(e.to_string());
         let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::new();
-        let (lo, hi) = (scene.bounds.min - Vec2::new(shrink, shrink), scene.bounds.max + Vec2::new(shrink, shrink));
-        let outer = [lo, Vec2::new(hi.x, lo.y), hi, Vec2::new(lo.x, hi.y)];
-        let polys: Vec<Vec<Vec2>> = scene.obstacles.iter().map(|o| polygon(&o.shape, cfg, shrink)).collect();
-        for ring in std::iter::once(&outer[..]).chain(polys.iter().map(|p| &p[..])) {
+        let (lo, hi) = (scene.bounds.min - Vec2::new(margin, margin), scene.bounds.max + Vec2::new(margin, margin));
+        let outer = vec![lo, Vec2::new(hi.x, lo.y), hi, Vec2::new(lo.x, hi.y)];
+        let (polys, pushed): (Vec<Vec<Vec2>>, Vec<Vec<Vec2>>) = scene.obstacles.iter().map(|o| polygon(&o.shape, cfg)).unzip();
+        let mut drawn = Vec::new();
+        for (ring, out) in std::iter::once((&outer, &outer)).chain(polys.iter().zip(&pushed)) {
             let handles = ring
                 .iter()
                 .map(|p| cdt.insert(Point2::new(p.x, p.y)).map_err(tri_err))
                 .collect::<Result<Vec<_>, _>>()?;
+            drawn.extend(handles.iter().zip(out).map(|(h, &o)| (h.index(), o)));
             for i in 0..handles.len() {
                 // Splitting keeps overlapping obstacles (and obstacles overhanging the bounds) valid.
                 cdt.add_constraint_and_split(handles[i], handles[(i + 1) % handles.len()], |p| p);
@@ -117,6 +136,11 @@ impl FreeSpace {
         let mut verts = vec![Vec2::default(); cdt.num_vertices()];
         for v in cdt.vertices() {
             verts[v.fix().index()] = Vec2::new(v.position().x, v.position().y);
+        }
+        // Split vertices (where overlapping obstacles cross) are drawn where they are.
+        let mut verts_out = verts.clone();
+        for (i, o) in drawn {
+            verts_out[i] = o;
         }
         let mut face_map = vec![NONE; cdt.num_all_faces()];
         let mut tris = Vec::with_capacity(cdt.num_inner_faces());
@@ -170,7 +194,7 @@ impl FreeSpace {
         }
         let shapes: Vec<Shape> = scene.obstacles.iter().map(|o| o.shape).collect();
         let centers = shapes.iter().map(Shape::center).collect();
-        Ok(Self { cdt, verts, tris, nbrs, blocked, face_map, shapes, centers })
+        Ok(Self { cdt, verts, verts_out, tris, nbrs, blocked, face_map, shapes, centers })
     }
 
     /// Number of triangles (free and blocked).
@@ -191,6 +215,11 @@ impl FreeSpace {
     /// Position of vertex `v`.
     pub(crate) fn vertex(&self, v: u32) -> Vec2 {
         self.verts[v as usize]
+    }
+
+    /// Where a tether bending at vertex `v` lies (on the obstacle's boundary).
+    pub(crate) fn vertex_out(&self, v: u32) -> Vec2 {
+        self.verts_out[v as usize]
     }
 
     /// Vertices of triangle `t`, counter-clockwise.

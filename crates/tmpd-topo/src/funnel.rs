@@ -133,10 +133,10 @@ impl Funnel {
     }
 
     /// The taut path from the anchor to the point `x` in the last triangle of the sleeve, as
-    /// positions, written to `out` (read-only: the funnel is not changed).
-    pub fn path_to(&self, x: Vec2, vert: &impl Fn(u32) -> Vec2, out: &mut Vec<Vec2>) {
+    /// vertex ids (`ANCHOR` first; `x` itself not included), written to `out`. Read-only.
+    pub fn path_to(&self, x: Vec2, vert: &impl Fn(u32) -> Vec2, out: &mut Vec<u32>) {
         out.clear();
-        out.extend(self.path.iter().map(|&id| self.pos(id, vert)));
+        out.extend_from_slice(&self.path);
         let left = &self.chains[Side::Left as usize];
         let right = &self.chains[Side::Right as usize];
         // As `add(Left, x)` would do: keep the left chain's convex prefix ...
@@ -147,20 +147,19 @@ impl Funnel {
             if orient(self.pos(prev, vert), vert(last), x) <= 0.0 { j -= 1 } else { break }
         }
         if j > 0 {
-            out.extend(left.items[left.lo..left.lo + j].iter().map(|&id| vert(id)));
+            out.extend_from_slice(&left.items[left.lo..left.lo + j]);
         } else {
             // ... or wrap around the right chain as far as x is hidden behind it.
             let mut apex = self.pos(self.apex(), vert);
             for &id in &right.items[right.lo..] {
                 let p = vert(id);
                 if orient(apex, p, x) < 0.0 {
-                    out.push(p);
+                    out.push(id);
                     apex = p;
                 } else {
                     break;
                 }
             }
         }
-        out.push(x);
     }
 }

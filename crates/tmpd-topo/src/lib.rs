@@ -17,7 +17,7 @@ mod winding;
 
 pub use energy::{Barrier, DEFAULT_THRESHOLD, is_tangled};
 pub use error::TopoError;
-pub use freespace::{FreeSpace, FreeSpaceConfig, HomotopyKey};
+pub use freespace::{FreeSpace, FreeSpaceConfig, HomotopyKey, PATH_TOLERANCE};
 pub use tether::{TetherState, taut_tether};
 pub use winding::{max_abs, winding_number, winding_number_atan2, winding_vector};
 

@@ -156,7 +156,14 @@ impl TetherState {
     /// [`TetherState::taut`] into a reused buffer.
     pub fn taut_into(&self, out: &mut Vec<Vec2>) {
         let space = &*self.space;
-        self.funnel.path_to(self.end(), &|v| space.vertex(v), out);
+        let mut ids = Vec::new();
+        self.funnel.path_to(self.end(), &|v| space.vertex(v), &mut ids);
+        out.clear();
+        out.push(self.anchor());
+        out.extend(ids[1..].iter().map(|&v| space.vertex_out(v)));
+        if self.history.len() > 1 {
+            out.push(self.end());
+        }
     }
 
     /// Length of the taut tether.

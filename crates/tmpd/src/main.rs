@@ -1,1 +1,44 @@
-fn main() {}
+//! `tmpd`: tangle-free path planning for tethered robots — the command-line tool.
+//!
+//! A thin layer over the library crates: argument parsing, file I/O and output.
+
+mod commands;
+mod io;
+mod render;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Tangle-free path planning for tethered robots (TMPD).
+#[derive(Parser)]
+#[command(name = "tmpd", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print (or write) a random benchmark scene as JSON.
+    Scene(commands::scene::Args),
+    /// Winding numbers, taut tether and tangle test of a path.
+    Topo(commands::topo::Args),
+    /// Draw a scene, paths and their taut tethers to SVG or PNG.
+    Render(commands::render::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Scene(a) => commands::scene::run(a),
+        Command::Topo(a) => commands::topo::run(a),
+        Command::Render(a) => commands::render::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

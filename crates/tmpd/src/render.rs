@@ -1,0 +1,93 @@
+//! Pictures of scenes, paths and taut tethers (plotters, SVG or PNG by file extension).
+
+use crate::io::write_atomic;
+use anyhow::{Result, anyhow, bail};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+use tmpd_geom::{Scene, Shape, Vec2};
+
+/// Something drawn over the scene.
+pub enum Layer {
+    /// A robot path, coloured by palette index; its start and end are marked.
+    Path {
+        /// The polyline.
+        points: Vec<Vec2>,
+        /// Palette index.
+        color: usize,
+    },
+    /// A taut tether (drawn thick, red).
+    Taut {
+        /// The polyline.
+        points: Vec<Vec2>,
+    },
+}
+
+const PALETTE: [RGBColor; 6] =
+    [RGBColor(31, 119, 180), RGBColor(44, 160, 44), RGBColor(148, 103, 189), RGBColor(255, 127, 14), RGBColor(23, 190, 207), RGBColor(140, 86, 75)];
+const TAUT: RGBColor = RGBColor(214, 39, 40);
+const OBSTACLE: RGBColor = RGBColor(120, 120, 120);
+const SIZE: u32 = 800;
+
+/// Renders to `.svg` or `.png` (atomically).
+pub fn render_to_file(scene: &Scene, layers: &[Layer], out: &Path) -> Result<()> {
+    let ext = out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    write_atomic(out, |tmp| match ext.as_deref() {
+        Some("svg") => draw(SVGBackend::new(tmp, (SIZE, SIZE)).into_drawing_area(), scene, layers),
+        Some("png") => draw(BitMapBackend::new(tmp, (SIZE, SIZE)).into_drawing_area(), scene, layers),
+        _ => bail!("unsupported picture format for {} (use .svg or .png)", out.display()),
+    })
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, scene: &Scene, layers: &[Layer]) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing failed: {err:?}");
+    root.fill(&WHITE).map_err(e)?;
+    let (lo, hi) = (scene.bounds.min, scene.bounds.max);
+    let pad = 0.03 * (hi - lo).x.max((hi - lo).y);
+    let area = root.margin(10, 10, 10, 10);
+    let mut chart = ChartBuilder::on(&area)
+        .build_cartesian_2d((lo.x - pad)..(hi.x + pad), (lo.y - pad)..(hi.y + pad))
+        .map_err(e)?;
+    let xy = |p: Vec2| (p.x, p.y);
+    chart
+        .draw_series(std::iter::once(Rectangle::new([xy(lo), xy(hi)], ShapeStyle::from(&BLACK).stroke_width(2))))
+        .map_err(e)?;
+    for o in &scene.obstacles {
+        let color = if o.fixed == Some(false) { OBSTACLE.mix(0.55) } else { OBSTACLE.mix(0.85) };
+        match o.shape {
+            Shape::Circle { center, radius } => {
+                let pts: Vec<(f64, f64)> = (0..96)
+                    .map(|k| {
+                        let t = std::f64::consts::TAU * k as f64 / 96.0;
+                        (center.x + radius * t.cos(), center.y + radius * t.sin())
+                    })
+                    .collect();
+                chart.draw_series(std::iter::once(Polygon::new(pts, color.filled()))).map_err(e)?;
+            }
+            Shape::Box { center, half_extents } => {
+                let r = Rectangle::new([xy(center - half_extents), xy(center + half_extents)], color.filled());
+                chart.draw_series(std::iter::once(r)).map_err(e)?;
+            }
+        }
+    }
+    for layer in layers {
+        match layer {
+            Layer::Path { points, color } => {
+                let c = PALETTE[color % PALETTE.len()];
+                chart.draw_series(std::iter::once(PathElement::new(points.iter().map(|&p| xy(p)).collect::<Vec<_>>(), c.stroke_width(2)))).map_err(e)?;
+                if let (Some(&a), Some(&b)) = (points.first(), points.last()) {
+                    chart.draw_series([Circle::new(xy(a), 6, BLACK.filled()), Circle::new(xy(b), 6, c.filled())]).map_err(e)?;
+                }
+            }
+            Layer::Taut { points } => {
+                let s = TAUT.mix(0.8).stroke_width(4);
+                chart.draw_series(std::iter::once(PathElement::new(points.iter().map(|&p| xy(p)).collect::<Vec<_>>(), s))).map_err(e)?;
+            }
+        }
+    }
+    root.present().map_err(e)?;
+    Ok(())
+}
