@@ -146,7 +146,8 @@ impl TetherState {
         HomotopyKey(self.sleeve.clone())
     }
 
-    /// The taut tether: the shortest path from the anchor to the robot homotopic to the history.
+    /// The taut tether: the shortest path from the anchor to the robot homotopic to the history,
+    /// anchor and robot included (at least two points; `[anchor, anchor]` before any motion).
     pub fn taut(&self) -> Vec<Vec2> {
         let mut out = Vec::new();
         self.taut_into(&mut out);
@@ -161,9 +162,7 @@ impl TetherState {
         out.clear();
         out.push(self.anchor());
         out.extend(ids[1..].iter().map(|&v| space.vertex_out(v)));
-        if self.history.len() > 1 {
-            out.push(self.end());
-        }
+        out.push(self.end());
     }
 
     /// Length of the taut tether.

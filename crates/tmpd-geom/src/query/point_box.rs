@@ -36,6 +36,7 @@ mod tests {
         assert_eq!(point_box(Vec2::new(2.0, 0.0), c, h), (1.0, Vec2::new(1.0, 0.0)));
         let (d, g) = point_box(Vec2::new(4.0, 4.5), c, h);
         assert!((d - 5.0).abs() < 1e-15 && (g.x - 0.6).abs() < 1e-15 && (g.y - 0.8).abs() < 1e-15);
-        assert_eq!(point_box(Vec2::new(0.1, -0.4), c, h), (-0.1, Vec2::new(0.0, -1.0)));
+        let (d, g) = point_box(Vec2::new(0.1, -0.4), c, h);
+        assert!((d + 0.1).abs() < 1e-15 && g == Vec2::new(0.0, -1.0));
     }
 }

@@ -1,0 +1,103 @@
+//! Property tests of the topology core (design: "Tests").
+
+mod common;
+
+use proptest::prelude::*;
+use std::sync::Arc;
+use tmpd_geom::{Vec2, polyline_length};
+use tmpd_topo::{FreeSpace, PATH_TOLERANCE, TetherState, winding_number, winding_number_atan2, winding_vector};
+
+fn cfg(cases: u32) -> ProptestConfig {
+    ProptestConfig { cases, failure_persistence: None, ..ProptestConfig::default() }
+}
+
+/// Interior vertices where the polyline turns: `(prev, bend, next)`.
+fn bends(p: &[Vec2]) -> impl Iterator<Item = (Vec2, Vec2, Vec2)> + '_ {
+    p.windows(3)
+        .filter(|w| (w[1] - w[0]).cross(w[2] - w[1]).abs() > 1e-12 * (w[1] - w[0]).norm() * (w[2] - w[1]).norm())
+        .map(|w| (w[0], w[1], w[2]))
+}
+
+proptest! {
+    #![proptest_config(cfg(256))]
+
+    #[test]
+    fn a_closed_loop_winds_an_integer_number_of_times(
+        pts in prop::collection::vec((-1.0f64..1.0, -1.0f64..1.0), 3..40),
+        o in (-1.0f64..1.0, -1.0f64..1.0),
+    ) {
+        let mut p: Vec<Vec2> = pts.iter().map(|&(x, y)| Vec2::new(x, y)).collect();
+        p.push(p[0]);
+        let o = Vec2::new(o.0, o.1);
+        let w = winding_number(&p, o);
+        prop_assert!((w - w.round()).abs() < 1e-9, "{w}");
+        prop_assert!((w - winding_number_atan2(&p, o)).abs() < 1e-9);
+    }
+}
+
+proptest! {
+    #![proptest_config(cfg(160))]
+
+    #[test]
+    fn the_taut_tether_is_homotopic_free_short_idempotent_and_bends_on_obstacles(scene_seed in 0u64..1000, path_seed in 0u64..10_000) {
+        let scene = common::scene(scene_seed);
+        let space = Arc::new(FreeSpace::new(&scene).unwrap());
+        let path = common::test_path(&scene, path_seed);
+        let tether = TetherState::from_path(space.clone(), &path).unwrap();
+        let taut = tether.taut();
+        // Same ends, exactly.
+        prop_assert_eq!(taut[0], path[0]);
+        prop_assert_eq!(*taut.last().unwrap(), *path.last().unwrap());
+        // Homotopic: the exact key and the winding vector agree.
+        prop_assert_eq!(space.homotopy_key(&taut).unwrap(), tether.homotopy_key());
+        for (a, b) in winding_vector(&taut, space.centers()).iter().zip(tether.winding()) {
+            prop_assert!((a - b).abs() < 1e-9);
+        }
+        // Collision-free within the chord tolerance, never longer.
+        prop_assert!(scene.check_path(&taut, 0.0, PATH_TOLERANCE).is_ok());
+        prop_assert!(polyline_length(&taut) <= polyline_length(&path) + 1e-9);
+        // Every bend rests on an obstacle and turns around it (locally taut, hence the shortest
+        // path of its class).
+        for (a, b, c) in bends(&taut) {
+            let (d, i) = scene.sdf(b, 0.0);
+            prop_assert!(d.abs() <= 1e-4, "bend {:?} at {}", b, d);
+            let center = scene.obstacles[i.unwrap()].shape.center();
+            prop_assert!((b - a).cross(c - b) * (b - a).cross(center - a) > 0.0, "bend {:?} turns away from its obstacle", b);
+        }
+        // Idempotent.
+        let again = TetherState::from_path(space.clone(), &taut).unwrap().taut();
+        prop_assert_eq!(again.len(), taut.len());
+        prop_assert!(again.iter().zip(&taut).all(|(a, b)| a.dist(*b) < 1e-12));
+    }
+
+    #[test]
+    fn incremental_updates_equal_from_scratch(scene_seed in 0u64..1000, path_seed in 0u64..10_000, cut in 1usize..8) {
+        let scene = common::scene(scene_seed);
+        let space = Arc::new(FreeSpace::new(&scene).unwrap());
+        let path = common::test_path(&scene, path_seed);
+        let mut inc = TetherState::new(space.clone(), path[0]).unwrap();
+        let chunk = (path.len() / cut).max(1);
+        for piece in path[1..].chunks(chunk) {
+            inc.extend(piece).unwrap();
+        }
+        let scratch = TetherState::from_path(space.clone(), &path).unwrap();
+        prop_assert_eq!(inc.homotopy_key(), scratch.homotopy_key());
+        prop_assert_eq!(inc.taut(), scratch.taut());
+        for (a, b) in inc.winding().iter().zip(scratch.winding()) {
+            prop_assert!((a - b).abs() < 1e-9);
+        }
+        // Hom(hist ∪ τ) = Hom(Hom(hist) ∪ τ): replacing the history by its taut tether changes nothing.
+        let (head, tail) = path.split_at(path.len() / 2);
+        let mut via_taut = TetherState::from_path(space.clone(), &TetherState::from_path(space.clone(), head).unwrap().taut()).unwrap();
+        via_taut.extend(tail).unwrap();
+        prop_assert_eq!(via_taut.homotopy_key(), scratch.homotopy_key());
+        prop_assert!(via_taut.taut().iter().zip(scratch.taut().iter()).all(|(a, b)| a.dist(*b) < 1e-12));
+        // A segment and its reverse give back the same state.
+        let mut there_and_back = scratch.clone();
+        let back: Vec<Vec2> = tail.iter().rev().skip(1).chain(head.last()).copied().collect();
+        there_and_back.extend(&back).unwrap();
+        let reference = TetherState::from_path(space, head).unwrap();
+        prop_assert_eq!(there_and_back.homotopy_key(), reference.homotopy_key());
+        prop_assert_eq!(there_and_back.taut(), reference.taut());
+    }
+}
