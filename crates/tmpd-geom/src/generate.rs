@@ -48,12 +48,8 @@ impl Default for SceneGenConfig {
 /// `fixed = true`, added ones `fixed = false`. Deterministic for a seed.
 pub fn random_scene(base: &Scene, cfg: &SceneGenConfig, seed: u64) -> Scene {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut obstacles: Vec<Obstacle> = base
-        .obstacles
-        .iter()
-        .filter(|o| matches!(o.shape, Shape::Circle { .. }))
-        .map(|o| o.with_fixed(true))
-        .collect();
+    let mut obstacles: Vec<Obstacle> =
+        base.obstacles.iter().filter(|o| matches!(o.shape, Shape::Circle { .. })).map(|o| o.with_fixed(true)).collect();
     let n_remove = rng.random_range(0..=(cfg.max_removed_fraction * obstacles.len() as f64).floor() as usize);
     for _ in 0..n_remove {
         let i = rng.random_range(0..obstacles.len());

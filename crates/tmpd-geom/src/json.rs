@@ -76,7 +76,9 @@ pub(crate) fn number(v: &Value, path: &str) -> Result<f64, GeomError> {
 /// A finite `[x, y]` pair at `path`.
 pub(crate) fn vec2(v: &Value, path: &str) -> Result<Vec2, GeomError> {
     match v.as_array() {
-        Some(a) if a.len() == 2 => Ok(Vec2::new(number(&a[0], &format!("{path}[0]"))?, number(&a[1], &format!("{path}[1]"))?)),
+        Some(a) if a.len() == 2 => {
+            Ok(Vec2::new(number(&a[0], &format!("{path}[0]"))?, number(&a[1], &format!("{path}[1]"))?))
+        }
         _ => Err(field_err(path, format!("expected [x, y], got {v}"))),
     }
 }

@@ -6,7 +6,8 @@
 //! - Signed distances with analytic gradients ([`Shape::sdf_grad`], [`Scene::sdf_grad`]) and exact
 //!   segment queries ([`Shape::segment_sdf`], [`Scene::segment_is_free`]): no point sampling.
 //! - The paper's base maps ([`base_map`]), its random benchmark scenes ([`random_scene`]) and
-//!   lifelong trials ([`sample_trial`]), all deterministic for a seed.
+//!   lifelong trials ([`sample_trial`]) and collision-free random walks ([`random_walk`]), all
+//!   deterministic for a seed.
 
 mod error;
 mod generate;
@@ -16,6 +17,7 @@ pub mod query;
 mod scene;
 mod trial;
 mod vec2;
+mod walk;
 
 pub use error::GeomError;
 pub use generate::{SceneGenConfig, random_scene};
@@ -23,3 +25,4 @@ pub use maps::{BASE_MAPS, base_map};
 pub use scene::{Bounds, Obstacle, Scene, Shape, path_from_json_str, path_to_json_string};
 pub use trial::{Trial, TrialConfig, sample_trial};
 pub use vec2::{Vec2, polyline_length};
+pub use walk::random_walk;

@@ -22,7 +22,8 @@ mod tests {
 
     #[test]
     fn all_base_maps_load() {
-        let counts: Vec<usize> = BASE_MAPS.iter().map(|m| base_map(m).map(|s| s.obstacles.len()).unwrap_or(0)).collect();
+        let counts: Vec<usize> =
+            BASE_MAPS.iter().map(|m| base_map(m).map(|s| s.obstacles.len()).unwrap_or(0)).collect();
         assert_eq!(counts, vec![30, 15, 19]);
         assert!(base_map("nope").is_err());
     }

@@ -78,7 +78,10 @@ pub struct Bounds {
 impl Bounds {
     /// Whether `p` lies in the bounds shrunk by `margin` on every side.
     pub fn contains(&self, p: Vec2, margin: f64) -> bool {
-        p.x >= self.min.x + margin && p.x <= self.max.x - margin && p.y >= self.min.y + margin && p.y <= self.max.y - margin
+        p.x >= self.min.x + margin
+            && p.x <= self.max.x - margin
+            && p.y >= self.min.y + margin
+            && p.y <= self.max.y - margin
     }
     /// Width and height.
     pub fn size(&self) -> Vec2 {
@@ -161,7 +164,8 @@ impl Scene {
         let mut s = String::from("{\n");
         for (k, x) in v.as_object().into_iter().flatten() {
             if k == "obstacles" {
-                let items: Vec<String> = x.as_array().into_iter().flatten().map(|o| format!("    {}", compact(o))).collect();
+                let items: Vec<String> =
+                    x.as_array().into_iter().flatten().map(|o| format!("    {}", compact(o))).collect();
                 s += &format!("  \"obstacles\": [\n{}\n  ],\n", items.join(",\n"));
             } else {
                 s += &format!("  {}: {},\n", compact(&Value::String(k.clone())), compact(x));
@@ -275,7 +279,12 @@ fn parse_obstacle(v: &Value, path: &str, bounds: &Bounds) -> Result<Obstacle, Ge
             }
             Shape::Box { center: o.vec2("center")?, half_extents }
         }
-        other => return Err(field_err(format!("{path}.type"), format!("unknown obstacle type '{other}' (expected \"circle\" or \"box\")"))),
+        other => {
+            return Err(field_err(
+                format!("{path}.type"),
+                format!("unknown obstacle type '{other}' (expected \"circle\" or \"box\")"),
+            ));
+        }
     };
     let center = shape.center();
     if !bounds.contains(center, 0.0) {

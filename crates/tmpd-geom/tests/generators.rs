@@ -1,4 +1,5 @@
 //! The benchmark scene generator obeys the paper's rules; trials obey ours; both are seeded.
+#![allow(clippy::unwrap_used)]
 
 use tmpd_geom::{SceneGenConfig, Shape, TrialConfig, base_map, random_scene, sample_trial};
 

@@ -1,12 +1,14 @@
 //! Properties of the exact queries: gradients match finite differences, segment minima match
 //! dense sampling from above and never exceed it.
+#![allow(clippy::unwrap_used)]
 
 use proptest::prelude::*;
 use tmpd_geom::{Shape, Vec2};
 
 fn shape() -> impl Strategy<Value = Shape> {
     prop_oneof![
-        ((-1.0f64..1.0, -1.0f64..1.0), 0.05f64..0.5).prop_map(|(c, r)| Shape::Circle { center: Vec2::new(c.0, c.1), radius: r }),
+        ((-1.0f64..1.0, -1.0f64..1.0), 0.05f64..0.5)
+            .prop_map(|(c, r)| Shape::Circle { center: Vec2::new(c.0, c.1), radius: r }),
         ((-1.0f64..1.0, -1.0f64..1.0), (0.05f64..0.5, 0.05f64..0.5))
             .prop_map(|(c, h)| Shape::Box { center: Vec2::new(c.0, c.1), half_extents: Vec2::new(h.0, h.1) }),
     ]

@@ -1,1 +1,55 @@
-fn main() {}
+//! Topology benchmarks (issue: winding ≤ 10 µs, taut from scratch ≤ 200 µs, incremental append
+//! ≤ 50 µs) on the dense2d map (30 obstacles) with a 5 × 64-point history and a 64-point candidate.
+//!
+//! `cargo bench -p tmpd-topo`
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use std::sync::Arc;
+use tmpd_geom::{Vec2, base_map};
+use tmpd_topo::{FreeSpace, TetherState, winding_vector};
+
+fn setup() -> (tmpd_geom::Scene, Vec<Vec2>, Vec<Vec2>) {
+    let scene = base_map("dense2d").expect("embedded map");
+    assert_eq!(scene.obstacles.len(), 30);
+    let mut rng = common::rng(7);
+    let start = common::free_point(&scene, &mut rng);
+    let history = common::wander(&scene, &mut rng, start, 5 * 64 - 1, 0.03);
+    assert_eq!(history.len(), 320);
+    let end = *history.last().expect("non-empty");
+    let candidate = common::wander(&scene, &mut rng, end, 64, 0.03);
+    (scene, history, candidate)
+}
+
+fn benches(c: &mut Criterion) {
+    let (scene, history, candidate) = setup();
+    let space = Arc::new(FreeSpace::new(&scene).expect("triangulates"));
+    let mut all = history.clone();
+    all.extend_from_slice(&candidate[1..]);
+    let centers = space.centers().to_vec();
+    let state = TetherState::from_path(space.clone(), &history).expect("free path");
+
+    c.bench_function("winding_vector 384 pts x 30 obstacles", |b| b.iter(|| winding_vector(black_box(&all), &centers)));
+    c.bench_function("taut tether from scratch (384 pts)", |b| {
+        b.iter(|| TetherState::from_path(space.clone(), black_box(&all)).expect("free").taut())
+    });
+    c.bench_function("incremental append of 64 pts + taut", |b| {
+        b.iter(|| {
+            let mut s = state.clone();
+            s.extend(black_box(&candidate)).expect("free");
+            s.taut()
+        })
+    });
+    c.bench_function("homotopy key (384 pts)", |b| b.iter(|| space.homotopy_key(black_box(&all)).expect("free")));
+    c.bench_function("triangulate dense2d free space", |b| b.iter(|| FreeSpace::new(black_box(&scene)).expect("ok")));
+}
+
+criterion_group! {
+    name = topo;
+    config = Criterion::default().sample_size(50).warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
+    targets = benches
+}
+criterion_main!(topo);

@@ -119,7 +119,8 @@ impl FreeSpace {
         let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::new();
         let (lo, hi) = (scene.bounds.min - Vec2::new(margin, margin), scene.bounds.max + Vec2::new(margin, margin));
         let outer = vec![lo, Vec2::new(hi.x, lo.y), hi, Vec2::new(lo.x, hi.y)];
-        let (polys, pushed): (Vec<Vec<Vec2>>, Vec<Vec<Vec2>>) = scene.obstacles.iter().map(|o| polygon(&o.shape, cfg)).unzip();
+        let (polys, pushed): (Vec<Vec<Vec2>>, Vec<Vec<Vec2>>) =
+            scene.obstacles.iter().map(|o| polygon(&o.shape, cfg)).unzip();
         let mut drawn = Vec::new();
         for (ring, out) in std::iter::once((&outer, &outer)).chain(polys.iter().zip(&pushed)) {
             let handles = ring
@@ -181,7 +182,8 @@ impl FreeSpace {
                     }
                 }
             }
-            let big = members.iter().copied().max_by(|&a, &b| area(&tris[a]).total_cmp(&area(&tris[b]))).unwrap_or(seed);
+            let big =
+                members.iter().copied().max_by(|&a, &b| area(&tris[a]).total_cmp(&area(&tris[b]))).unwrap_or(seed);
             let c = tris[big].iter().fold(Vec2::default(), |s, &v| s + verts[v as usize]) * (1.0 / 3.0);
             let class = if !inside_convex(&outer, c) {
                 OUTSIDE
@@ -260,9 +262,8 @@ impl FreeSpace {
             PositionInTriangulation::OnVertex(v) => {
                 let q = self.vertex(v.index() as u32);
                 // Vertices lie on obstacles (or on the outer ring): report the obstacle touched.
-                let near = (0..self.shapes.len()).min_by(|&a, &b| {
-                    self.shapes[a].sdf(q, 0.0).abs().total_cmp(&self.shapes[b].sdf(q, 0.0).abs())
-                });
+                let near = (0..self.shapes.len())
+                    .min_by(|&a, &b| self.shapes[a].sdf(q, 0.0).abs().total_cmp(&self.shapes[b].sdf(q, 0.0).abs()));
                 return Err(blocked(near.filter(|&i| self.shapes[i].sdf(q, 0.0).abs() < 1e-6)));
             }
             _ => NONE,

@@ -39,7 +39,14 @@ impl TetherState {
     pub fn new(space: Arc<FreeSpace>, anchor: Vec2) -> Result<Self, TopoError> {
         let t = space.locate(anchor)?;
         let winding = vec![0.0; space.centers().len()];
-        Ok(Self { space, history: vec![anchor], sleeve: vec![t], levels: Vec::new(), funnel: Funnel::new(anchor), winding })
+        Ok(Self {
+            space,
+            history: vec![anchor],
+            sleeve: vec![t],
+            levels: Vec::new(),
+            funnel: Funnel::new(anchor),
+            winding,
+        })
     }
 
     /// The tether after the robot executed `path` from its first point (the anchor).

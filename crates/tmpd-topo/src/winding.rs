@@ -4,7 +4,7 @@
 //! with `v_i = q_i − o`: the exact integral of Eq. 1 over straight segments.
 //! [`winding_number`] evaluates the same sum without one `atan2` per segment: the total angle is
 //! `arg(v_n) − arg(v_0)` plus `2π` for each signed crossing of the branch cut of `atan2` (the ray
-//! from `o` towards −x), which needs only a sign test per segment. Both agree to rounding.
+//! from `o` towards −x), which needs only a sign test per crossing. Both agree to rounding.
 
 use tmpd_geom::Vec2;
 
@@ -22,42 +22,46 @@ pub fn winding_number_atan2(points: &[Vec2], o: Vec2) -> f64 {
         / TAU
 }
 
-/// Net signed crossings of the ray `{o + t(−1, 0), t > 0}` (upper half taken as `y ≥ 0`).
-fn branch_crossings(points: &[Vec2], o: Vec2) -> i64 {
-    let mut n = 0i64;
-    for w in points.windows(2) {
-        let (a, b) = (w[0] - o, w[1] - o);
-        let (au, bu) = (a.y >= 0.0, b.y >= 0.0);
-        if au != bu {
-            let c = a.cross(b);
-            // Down across the cut (arg jumps +π → −π) when the crossing lies at x < 0.
-            if au && c > 0.0 {
-                n += 1;
-            } else if !au && c < 0.0 {
-                n -= 1;
-            }
-        }
-    }
-    n
-}
-
-/// Principal argument in `(−π, π]`, with `−0.0` read as `+0.0` so it matches [`branch_crossings`].
+/// Principal argument in `(−π, π]`, with `−0.0` read as `+0.0`: a point level with the centre
+/// counts as above it, as in the crossing count below.
 fn arg(v: Vec2) -> f64 {
     (v.y + 0.0).atan2(v.x)
 }
 
 /// Winding number of the polyline about `o` (Eq. 1), fast form; `0` for fewer than two points.
 pub fn winding_number(points: &[Vec2], o: Vec2) -> f64 {
-    let (Some(&first), Some(&last)) = (points.first(), points.last()) else { return 0.0 };
-    if points.len() < 2 {
-        return 0.0;
-    }
-    (arg(last - o) - arg(first - o)) / TAU + branch_crossings(points, o) as f64
+    winding_vector(points, &[o])[0]
 }
 
 /// The winding vector: one winding number per reference point (obstacle centre), in order.
+///
+/// The signed crossings of every centre's branch cut are found in one sweep: with the centres
+/// sorted by `y`, a segment can only cross the cuts of the centres whose `y` it passes, which an
+/// index into the sorted list tracks as the path moves. The cost is one step per point plus one
+/// per crossing, instead of one `atan2` per point and centre.
 pub fn winding_vector(points: &[Vec2], centers: &[Vec2]) -> Vec<f64> {
-    centers.iter().map(|&c| winding_number(points, c)).collect()
+    let (Some(&first), Some(&last)) = (points.first(), points.last()) else { return vec![0.0; centers.len()] };
+    let mut order: Vec<usize> = (0..centers.len()).collect();
+    order.sort_by(|&i, &j| centers[i].y.total_cmp(&centers[j].y));
+    let ys: Vec<f64> = order.iter().map(|&i| centers[i].y).collect();
+    let mut turns = vec![0i64; centers.len()];
+    // Centres `order[..k]` lie level with or below the current point ("it is above their cut").
+    let mut k = ys.partition_point(|&y| y <= first.y);
+    for w in points.windows(2) {
+        let (p, q) = (w[0], w[1]);
+        while k < ys.len() && ys[k] <= q.y {
+            // Upwards across the centre's level: crosses the cut (x < centre) iff it turns clockwise.
+            let (i, o) = (order[k], centers[order[k]]);
+            turns[i] -= ((p - o).cross(q - o) < 0.0) as i64;
+            k += 1;
+        }
+        while k > 0 && ys[k - 1] > q.y {
+            let (i, o) = (order[k - 1], centers[order[k - 1]]);
+            turns[i] += ((p - o).cross(q - o) > 0.0) as i64;
+            k -= 1;
+        }
+    }
+    centers.iter().zip(turns).map(|(&o, n)| (arg(last - o) - arg(first - o)) / TAU + n as f64).collect()
 }
 
 /// `max_i |w_i|` (0 for an empty vector).
@@ -94,7 +98,13 @@ mod tests {
     fn segment_touching_the_cut() {
         // Vertices exactly on the −x ray, and −0.0 coordinates.
         let o = Vec2::new(0.0, 0.0);
-        let p = vec![Vec2::new(-1.0, 0.0), Vec2::new(0.0, -1.0), Vec2::new(1.0, 0.0), Vec2::new(0.0, 1.0), Vec2::new(-1.0, -0.0)];
+        let p = vec![
+            Vec2::new(-1.0, 0.0),
+            Vec2::new(0.0, -1.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(0.0, 1.0),
+            Vec2::new(-1.0, -0.0),
+        ];
         assert!((winding_number(&p, o) - winding_number_atan2(&p, o)).abs() < 1e-12);
         assert!((winding_number(&p, o) - 1.0).abs() < 1e-12);
     }

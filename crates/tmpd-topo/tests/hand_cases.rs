@@ -1,4 +1,5 @@
 //! Hand-made tether cases with known answers.
+#![allow(clippy::unwrap_used)]
 
 use std::f64::consts::{PI, TAU};
 use std::sync::Arc;
@@ -55,4 +56,89 @@ fn half_turn_goes_around_one_side() {
     assert!((polyline_length(&taut) - expected).abs() < 1e-4, "{}", polyline_length(&taut));
     assert_eq!(taut[0], path[0]);
     assert_eq!(*taut.last().unwrap(), *path.last().unwrap());
+}
+
+fn scene_of(obstacles: Vec<Obstacle>) -> Scene {
+    Scene {
+        bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
+        obstacles,
+        name: None,
+        source: None,
+    }
+}
+
+/// A closed loop around `c` of radius `r`, starting and ending at `c + (r, 0)` rotated by `phase`.
+fn ring(c: Vec2, r: f64, turns: f64, phase: f64) -> Vec<Vec2> {
+    (0..=200).map(|i| phase + turns * TAU * i as f64 / 200.0).map(|t| c + Vec2::new(t.cos(), t.sin()) * r).collect()
+}
+
+#[test]
+fn the_exact_key_separates_a_commutator_loop_that_windings_cannot() {
+    let (a, b) = (Vec2::new(-0.4, 0.0), Vec2::new(0.4, 0.0));
+    let scene = scene_of(vec![Obstacle::circle(a, 0.1), Obstacle::circle(b, 0.1)]);
+    let space = Arc::new(FreeSpace::new(&scene).unwrap());
+    let o = Vec2::new(0.0, -0.5);
+    // Loops around A and B from the base point o (via the point below each circle).
+    let loop_at = |c: Vec2, turns: f64| {
+        let mut p = vec![o];
+        p.extend(ring(c, 0.3, turns, -PI / 2.0));
+        p.push(o);
+        p
+    };
+    let mut commutator = Vec::new();
+    for (c, t) in [(a, 1.0), (b, 1.0), (a, -1.0), (b, -1.0)] {
+        commutator.extend(loop_at(c, t));
+    }
+    let straight = vec![o, Vec2::new(0.0, -0.6)];
+    commutator.push(Vec2::new(0.0, -0.6));
+    let w = winding_vector(&commutator, space.centers());
+    let w0 = winding_vector(&straight, space.centers());
+    assert!(w.iter().zip(&w0).all(|(x, y)| (x - y).abs() < 1e-9), "same windings {w:?} {w0:?}");
+    assert_ne!(space.homotopy_key(&commutator).unwrap(), space.homotopy_key(&straight).unwrap());
+    // The taut tether of the commutator is not the straight segment: it is longer and wraps both.
+    let taut = TetherState::from_path(space.clone(), &commutator).unwrap().taut();
+    assert!(polyline_length(&taut) > 2.0);
+}
+
+#[test]
+fn a_narrow_gap_is_used_only_if_the_path_uses_it() {
+    // Two circles 2e-6 apart; one path slips through the gap, the other goes around the top one.
+    let scene = scene_of(vec![
+        Obstacle::circle(Vec2::new(0.0, 0.2), 0.2 - 1e-6),
+        Obstacle::circle(Vec2::new(0.0, -0.2), 0.2 - 1e-6),
+    ]);
+    let space = Arc::new(FreeSpace::new(&scene).unwrap());
+    let (s, g) = (Vec2::new(-0.5, 0.0), Vec2::new(0.5, 0.0));
+    let through = vec![s, g];
+    scene.check_path(&through, 0.0, 0.0).unwrap();
+    let taut = TetherState::from_path(space.clone(), &through).unwrap().taut();
+    assert_eq!(taut, through);
+    let around = vec![s, Vec2::new(-0.5, 0.5), Vec2::new(0.5, 0.5), g];
+    let taut = TetherState::from_path(space.clone(), &around).unwrap().taut();
+    assert!(polyline_length(&taut) > 1.2 && polyline_length(&taut) < polyline_length(&around));
+    assert!(taut.iter().all(|p| p.y >= -1e-12), "stays above the gap");
+}
+
+#[test]
+fn grazing_paths_and_overlapping_obstacles() {
+    // A segment tangent to a circle, one through a box corner, and two overlapping discs.
+    let scene = scene_of(vec![
+        Obstacle::circle(Vec2::new(0.0, 0.5), 0.2),
+        Obstacle::rect(Vec2::new(0.0, -0.5), Vec2::new(0.1, 0.1)),
+        Obstacle::circle(Vec2::new(-0.6, 0.0), 0.15),
+        Obstacle::circle(Vec2::new(-0.45, 0.0), 0.15),
+    ]);
+    let space = Arc::new(FreeSpace::new(&scene).unwrap());
+    let tangent = vec![Vec2::new(-0.5, 0.3), Vec2::new(0.5, 0.3)];
+    assert_eq!(TetherState::from_path(space.clone(), &tangent).unwrap().taut(), tangent);
+    let corner = vec![Vec2::new(-0.3, -0.3), Vec2::new(0.1, -0.4), Vec2::new(0.3, -0.5)];
+    let t = TetherState::from_path(space.clone(), &corner).unwrap();
+    assert_eq!(t.taut().len(), 3, "bends at the box corner {:?}", t.taut());
+    assert!(t.taut()[1].dist(Vec2::new(0.1, -0.4)) < 1e-12);
+    // Around the merged pair from below to above: the tether wraps their union.
+    let around = vec![Vec2::new(-0.5, -0.3), Vec2::new(-0.9, -0.3), Vec2::new(-0.9, 0.3), Vec2::new(-0.5, 0.3)];
+    let taut = TetherState::from_path(space.clone(), &around).unwrap().taut();
+    assert!(scene.check_path(&taut, 0.0, tmpd_topo::PATH_TOLERANCE).is_ok());
+    assert!(polyline_length(&taut) < polyline_length(&around));
+    assert!(taut.iter().any(|p| p.x < -0.7), "goes around the far side of the pair");
 }

@@ -1,4 +1,5 @@
 //! Property tests of the topology core (design: "Tests").
+#![allow(clippy::unwrap_used)]
 
 mod common;
 
@@ -32,6 +33,20 @@ proptest! {
         let w = winding_number(&p, o);
         prop_assert!((w - w.round()).abs() < 1e-9, "{w}");
         prop_assert!((w - winding_number_atan2(&p, o)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_winding_sweep_equals_the_sum_of_atan2(
+        pts in prop::collection::vec((-1.0f64..1.0, -1.0f64..1.0), 0..60),
+        centers in prop::collection::vec((-1.0f64..1.0, -1.0f64..1.0), 0..30),
+    ) {
+        let p: Vec<Vec2> = pts.iter().map(|&(x, y)| Vec2::new(x, y)).collect();
+        let c: Vec<Vec2> = centers.iter().map(|&(x, y)| Vec2::new(x, y)).collect();
+        let w = winding_vector(&p, &c);
+        prop_assert_eq!(w.len(), c.len());
+        for (wi, &ci) in w.iter().zip(&c) {
+            prop_assert!((wi - winding_number_atan2(&p, ci)).abs() < 1e-9);
+        }
     }
 }
 

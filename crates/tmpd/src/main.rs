@@ -19,6 +19,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The quick-start job: a tethered robot on a random scene, its taut tether and a picture.
+    Demo(commands::demo::Args),
     /// Print (or write) a random benchmark scene as JSON.
     Scene(commands::scene::Args),
     /// Winding numbers, taut tether and tangle test of a path.
@@ -30,6 +32,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Demo(a) => commands::demo::run(a),
         Command::Scene(a) => commands::scene::run(a),
         Command::Topo(a) => commands::topo::run(a),
         Command::Render(a) => commands::render::run(a),

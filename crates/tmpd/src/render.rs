@@ -23,8 +23,14 @@ pub enum Layer {
     },
 }
 
-const PALETTE: [RGBColor; 6] =
-    [RGBColor(31, 119, 180), RGBColor(44, 160, 44), RGBColor(148, 103, 189), RGBColor(255, 127, 14), RGBColor(23, 190, 207), RGBColor(140, 86, 75)];
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+    RGBColor(140, 86, 75),
+];
 const TAUT: RGBColor = RGBColor(214, 39, 40);
 const OBSTACLE: RGBColor = RGBColor(120, 120, 120);
 const SIZE: u32 = 800;
@@ -77,14 +83,26 @@ where
         match layer {
             Layer::Path { points, color } => {
                 let c = PALETTE[color % PALETTE.len()];
-                chart.draw_series(std::iter::once(PathElement::new(points.iter().map(|&p| xy(p)).collect::<Vec<_>>(), c.stroke_width(2)))).map_err(e)?;
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        points.iter().map(|&p| xy(p)).collect::<Vec<_>>(),
+                        c.stroke_width(2),
+                    )))
+                    .map_err(e)?;
                 if let (Some(&a), Some(&b)) = (points.first(), points.last()) {
-                    chart.draw_series([Circle::new(xy(a), 6, BLACK.filled()), Circle::new(xy(b), 6, c.filled())]).map_err(e)?;
+                    chart
+                        .draw_series([Circle::new(xy(a), 6, BLACK.filled()), Circle::new(xy(b), 6, c.filled())])
+                        .map_err(e)?;
                 }
             }
             Layer::Taut { points } => {
                 let s = TAUT.mix(0.8).stroke_width(4);
-                chart.draw_series(std::iter::once(PathElement::new(points.iter().map(|&p| xy(p)).collect::<Vec<_>>(), s))).map_err(e)?;
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        points.iter().map(|&p| xy(p)).collect::<Vec<_>>(),
+                        s,
+                    )))
+                    .map_err(e)?;
             }
         }
     }

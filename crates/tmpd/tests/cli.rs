@@ -1,4 +1,5 @@
 //! The command line: outputs and bad input (clear message, non-zero exit, never a panic).
+#![allow(clippy::unwrap_used)]
 
 use std::path::PathBuf;
 use std::process::{Command, Output};
@@ -13,7 +14,7 @@ fn dir() -> PathBuf {
     d
 }
 
-fn write(d: &PathBuf, name: &str, text: &str) -> String {
+fn write(d: &std::path::Path, name: &str, text: &str) -> String {
     let p = d.join(name);
     std::fs::write(&p, text).unwrap();
     p.to_string_lossy().into_owned()
@@ -58,7 +59,10 @@ fn bad_input_is_a_clear_error() {
     let d = dir();
     let scene = write(&d, "s.json", SCENE);
     let path = write(&d, "p.json", r#"{"points": [[-0.5, -0.5], [0.5, 0.5]]}"#);
-    fails_with(&tmpd(&["topo", "--scene", &scene, "--path", &path]), "segment 0 (points 0-1) passes through obstacle 0");
+    fails_with(
+        &tmpd(&["topo", "--scene", &scene, "--path", &path]),
+        "segment 0 (points 0-1) passes through obstacle 0",
+    );
     let empty = write(&d, "e.json", r#"{"points": []}"#);
     fails_with(&tmpd(&["topo", "--scene", &scene, "--path", &empty]), "the path has no points");
     let bad = write(&d, "b.json", "{\"bounds\": [");
@@ -66,16 +70,30 @@ fn bad_input_is_a_clear_error() {
     fails_with(&tmpd(&["topo", "--scene", &bad, "--path", &path]), "b.json");
     let unknown = write(&d, "u.json", r#"{"bounds": {"min": [-1, -1], "max": [1, 1]}, "obstacles": [], "walls": []}"#);
     fails_with(&tmpd(&["render", "--scene", &unknown]), "walls: unknown field");
-    let neg = write(&d, "n.json", r#"{"bounds": {"min": [-1, -1], "max": [1, 1]}, "obstacles": [{"type": "circle", "center": [0, 0], "radius": -1}]}"#);
+    let neg = write(
+        &d,
+        "n.json",
+        r#"{"bounds": {"min": [-1, -1], "max": [1, 1]}, "obstacles": [{"type": "circle", "center": [0, 0], "radius": -1}]}"#,
+    );
     fails_with(&tmpd(&["topo", "--scene", &neg, "--path", &path]), "obstacles[0].radius: must be positive");
-    let oob = write(&d, "o.json", r#"{"bounds": {"min": [-1, -1], "max": [1, 1]}, "obstacles": [{"type": "box", "center": [5, 0], "half_extents": [0.1, 0.1]}]}"#);
+    let oob = write(
+        &d,
+        "o.json",
+        r#"{"bounds": {"min": [-1, -1], "max": [1, 1]}, "obstacles": [{"type": "box", "center": [5, 0], "half_extents": [0.1, 0.1]}]}"#,
+    );
     fails_with(&tmpd(&["topo", "--scene", &oob, "--path", &path]), "obstacles[0].center");
     let outside = write(&d, "x.json", r#"{"points": [[0.5, 0.5], [1.5, 0.5]]}"#);
     fails_with(&tmpd(&["topo", "--scene", &scene, "--path", &outside]), "outside the scene bounds");
-    fails_with(&tmpd(&["topo", "--scene", &d.join("missing.json").to_string_lossy(), "--path", &path]), "cannot read scene file");
+    fails_with(
+        &tmpd(&["topo", "--scene", &d.join("missing.json").to_string_lossy(), "--path", &path]),
+        "cannot read scene file",
+    );
     fails_with(&tmpd(&["scene", "--seed", "1", "--map", "nowhere"]), "unknown base map");
     let free = write(&d, "f.json", r#"{"points": [[-0.5, -0.5], [0.5, -0.5]]}"#);
-    fails_with(&tmpd(&["render", "--scene", &scene, "--path", &free, "--out", &d.join("x.bmp").to_string_lossy()]), "use .svg or .png");
+    fails_with(
+        &tmpd(&["render", "--scene", &scene, "--path", &free, "--out", &d.join("x.bmp").to_string_lossy()]),
+        "use .svg or .png",
+    );
 }
 
 #[test]

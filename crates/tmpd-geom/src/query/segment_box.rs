@@ -103,11 +103,11 @@ mod tests {
         let c = Vec2::new(0.2, -0.1);
         let h = Vec2::new(0.3, 0.15);
         let cases = [
-            (Vec2::new(-1.0, 0.5), Vec2::new(1.0, 0.6)),   // passes above
-            (Vec2::new(-1.0, -0.1), Vec2::new(1.0, 0.0)),  // goes through
+            (Vec2::new(-1.0, 0.5), Vec2::new(1.0, 0.6)),    // passes above
+            (Vec2::new(-1.0, -0.1), Vec2::new(1.0, 0.0)),   // goes through
             (Vec2::new(0.1, -0.12), Vec2::new(0.3, -0.05)), // fully inside
-            (Vec2::new(0.8, 0.4), Vec2::new(0.9, 0.9)),    // near a corner
-            (Vec2::new(-0.5, -1.0), Vec2::new(0.9, 0.9)),  // diagonal through
+            (Vec2::new(0.8, 0.4), Vec2::new(0.9, 0.9)),     // near a corner
+            (Vec2::new(-0.5, -1.0), Vec2::new(0.9, 0.9)),   // diagonal through
         ];
         for (a, b) in cases {
             let exact = segment_box(a, b, c, h);

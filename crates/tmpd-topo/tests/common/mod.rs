@@ -28,22 +28,7 @@ pub fn free_point(scene: &Scene, rng: &mut ChaCha8Rng) -> Vec2 {
 
 /// A random walk of `n` steps from `start`, every segment with clearance ≥ `CLEARANCE`.
 pub fn wander(scene: &Scene, rng: &mut ChaCha8Rng, start: Vec2, n: usize, step: f64) -> Vec<Vec2> {
-    let mut pts = vec![start];
-    let mut heading: f64 = rng.random_range(0.0..TAU);
-    let mut p = start;
-    let mut tries = 0;
-    while pts.len() <= n && tries < 50 * n {
-        tries += 1;
-        heading += rng.random_range(-0.8..0.8);
-        let q = p + Vec2::new(heading.cos(), heading.sin()) * step;
-        if scene.segment_is_free(p, q, CLEARANCE) {
-            pts.push(q);
-            p = q;
-        } else {
-            heading += rng.random_range(1.0..3.0);
-        }
-    }
-    pts
+    tmpd_geom::random_walk(scene, rng, start, n, step, CLEARANCE)
 }
 
 /// Loops around obstacle `i` on a circle just outside it, `turns` times (negative: clockwise),

@@ -26,9 +26,12 @@ pub struct Args {
 pub fn run(a: Args) -> Result<()> {
     let scene = read_scene(&a.scene)?;
     let path = read_path(&a.path)?;
-    scene.check_path(&path, 0.0, PATH_TOLERANCE).with_context(|| format!("path file {} is not collision-free", a.path.display()))?;
+    scene
+        .check_path(&path, 0.0, PATH_TOLERANCE)
+        .with_context(|| format!("path file {} is not collision-free", a.path.display()))?;
     let space = Arc::new(FreeSpace::new(&scene).with_context(|| format!("scene file {}", a.scene.display()))?);
-    let tether = TetherState::from_path(space.clone(), &path).with_context(|| format!("path file {}", a.path.display()))?;
+    let tether =
+        TetherState::from_path(space.clone(), &path).with_context(|| format!("path file {}", a.path.display()))?;
     let taut = tether.taut();
     let winding = winding_vector(&path, space.centers());
     let taut_winding = winding_vector(&taut, space.centers());
