@@ -26,3 +26,12 @@ pub use scene::{Bounds, Obstacle, Scene, Shape, path_from_json_str, path_to_json
 pub use trial::{Trial, TrialConfig, sample_trial};
 pub use vec2::{Vec2, polyline_length};
 pub use walk::random_walk;
+
+/// A seed for stream `stream` of a run seeded with `seed` (SplitMix64 of both), so parallel work
+/// items draw independent, reproducible randomness whatever the thread count.
+pub fn derive_seed(seed: u64, stream: u64) -> u64 {
+    let mut z = seed ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15).wrapping_add(0x6A09_E667_F3BC_C909);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}

@@ -6,20 +6,26 @@
 //!   path's exact homotopy class ([`HomotopyKey`], a reduced crossing word over triangle edges).
 //! - [`TetherState`]: anchor + executed history, updated incrementally; its [`TetherState::taut`]
 //!   is the taut tether (shortest homotopic path, bends on obstacles, arcs as polygon vertices).
+//! - [`SleeveArena`]: interned sleeves, exact homotopy keys for graph searches (Topo-A*).
 //! - [`same_winding_class`]: the paper's approximate class test on winding vectors.
 
 mod energy;
 mod error;
 mod freespace;
 mod funnel;
+mod sleeve;
 mod tether;
 mod winding;
 
 pub use energy::{Barrier, DEFAULT_THRESHOLD, is_tangled};
 pub use error::TopoError;
 pub use freespace::{FreeSpace, FreeSpaceConfig, HomotopyKey, PATH_TOLERANCE};
+pub use sleeve::SleeveArena;
 pub use tether::{TetherState, taut_tether};
-pub use winding::{max_abs, winding_number, winding_number_atan2, winding_vector};
+pub use winding::{
+    add_segment_winding, angle_turns, cut_crossing, max_abs, segment_winding, winding_number, winding_number_atan2,
+    winding_vector,
+};
 
 /// The paper's class signature test: two winding vectors are one class when they differ by less
 /// than `tolerance` in every component (the reference code uses 0.3). Approximate: the winding

@@ -10,22 +10,45 @@ use tmpd_geom::Vec2;
 
 const TAU: f64 = std::f64::consts::TAU;
 
+/// Eq. 1 over one straight segment: the signed angle it sweeps about `o`, in turns.
+pub fn segment_winding(a: Vec2, b: Vec2, o: Vec2) -> f64 {
+    let (a, b) = (a - o, b - o);
+    a.cross(b).atan2(a.dot(b)) / TAU
+}
+
+/// Adds the winding of the segment `a`–`b` about every centre to `acc` (one `atan2` per centre:
+/// the cheapest form for a single segment, as in tree planners).
+pub fn add_segment_winding(a: Vec2, b: Vec2, centers: &[Vec2], acc: &mut [f64]) {
+    for (w, &o) in acc.iter_mut().zip(centers) {
+        *w += segment_winding(a, b, o);
+    }
+}
+
 /// Winding number of the polyline about `o`, as the literal Σ atan2 of Eq. 1 (reference form).
 pub fn winding_number_atan2(points: &[Vec2], o: Vec2) -> f64 {
-    points
-        .windows(2)
-        .map(|w| {
-            let (a, b) = (w[0] - o, w[1] - o);
-            a.cross(b).atan2(a.dot(b))
-        })
-        .sum::<f64>()
-        / TAU
+    points.windows(2).map(|w| segment_winding(w[0], w[1], o)).sum()
 }
 
 /// Principal argument in `(−π, π]`, with `−0.0` read as `+0.0`: a point level with the centre
-/// counts as above it, as in the crossing count below.
+/// counts as above it, as in [`cut_crossing`].
 fn arg(v: Vec2) -> f64 {
     (v.y + 0.0).atan2(v.x)
+}
+
+/// The angle of `p` about `o` in turns, in `(−½, ½]`.
+pub fn angle_turns(p: Vec2, o: Vec2) -> f64 {
+    arg(p - o) / TAU
+}
+
+/// Signed crossing of the branch cut of `o` (the ray towards −x, its points level with `o` counted
+/// as above) by the segment `p→q`: +1 crossing downwards, −1 upwards, else 0. The winding of a
+/// polyline about `o` is `angle_turns(end) − angle_turns(start) + Σ cut_crossing`.
+pub fn cut_crossing(p: Vec2, q: Vec2, o: Vec2) -> i64 {
+    let (a, b) = (p - o, q - o);
+    let (au, bu) = (a.y >= 0.0, b.y >= 0.0);
+    // The crossing lies at x < 0 iff the turn has the sign of the direction of travel.
+    let c = a.cross(b);
+    (au & !bu & (c > 0.0)) as i64 - (!au & bu & (c < 0.0)) as i64
 }
 
 /// Winding number of the polyline about `o` (Eq. 1), fast form; `0` for fewer than two points.
@@ -49,19 +72,17 @@ pub fn winding_vector(points: &[Vec2], centers: &[Vec2]) -> Vec<f64> {
     let mut k = ys.partition_point(|&y| y <= first.y);
     for w in points.windows(2) {
         let (p, q) = (w[0], w[1]);
+        // Only the centres whose level the segment passes can have their cut crossed.
         while k < ys.len() && ys[k] <= q.y {
-            // Upwards across the centre's level: crosses the cut (x < centre) iff it turns clockwise.
-            let (i, o) = (order[k], centers[order[k]]);
-            turns[i] -= ((p - o).cross(q - o) < 0.0) as i64;
+            turns[order[k]] += cut_crossing(p, q, centers[order[k]]);
             k += 1;
         }
         while k > 0 && ys[k - 1] > q.y {
-            let (i, o) = (order[k - 1], centers[order[k - 1]]);
-            turns[i] += ((p - o).cross(q - o) > 0.0) as i64;
+            turns[order[k - 1]] += cut_crossing(p, q, centers[order[k - 1]]);
             k -= 1;
         }
     }
-    centers.iter().zip(turns).map(|(&o, n)| (arg(last - o) - arg(first - o)) / TAU + n as f64).collect()
+    centers.iter().zip(turns).map(|(&o, n)| angle_turns(last, o) - angle_turns(first, o) + n as f64).collect()
 }
 
 /// `max_i |w_i|` (0 for an empty vector).

@@ -21,6 +21,10 @@ struct Cli {
 enum Command {
     /// The quick-start job: a tethered robot on a random scene, its taut tether and a picture.
     Demo(commands::demo::Args),
+    /// Generate the expert dataset (RRTConnect → B-spline → GPMP).
+    Data(commands::data::Args),
+    /// Plan a path with a planner (RRTConnect, Topo-RRT, Topo-A*).
+    Plan(commands::plan::Args),
     /// Print (or write) a random benchmark scene as JSON.
     Scene(commands::scene::Args),
     /// Winding numbers, taut tether and tangle test of a path.
@@ -32,9 +36,11 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Data(a) => commands::data::run(a),
         Command::Demo(a) => commands::demo::run(a),
         Command::Scene(a) => commands::scene::run(a),
         Command::Topo(a) => commands::topo::run(a),
+        Command::Plan(a) => commands::plan::run(a),
         Command::Render(a) => commands::render::run(a),
     };
     match result {

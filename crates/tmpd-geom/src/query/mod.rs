@@ -7,8 +7,8 @@ mod segment_circle;
 
 pub use point_box::point_box;
 pub use point_circle::point_circle;
-pub use segment_box::{segment_box, segment_segment_distance};
-pub use segment_circle::{closest_param, point_segment_distance, segment_circle};
+pub use segment_box::{segment_box, segment_box_entry, segment_segment_distance};
+pub use segment_circle::{closest_param, point_segment_distance, segment_circle, segment_circle_entry};
 
 use crate::{Shape, Vec2};
 
@@ -25,6 +25,15 @@ impl Shape {
             Shape::Box { center, half_extents } => point_box(p, center, half_extents),
         };
         (d - inflate, g)
+    }
+
+    /// First parameter `t ∈ [0, 1]` where the segment `a + t (b − a)` enters the shape inflated by
+    /// `inflate` (`Some(0)` if `a` is inside), `None` if it never does (exact).
+    pub fn segment_entry(&self, a: Vec2, b: Vec2, inflate: f64) -> Option<f64> {
+        match *self {
+            Shape::Circle { center, radius } => segment_circle_entry(a, b, center, radius + inflate),
+            Shape::Box { center, half_extents } => segment_box_entry(a, b, center, half_extents, inflate),
+        }
     }
 
     /// Exact minimum of the signed distance over the segment `a`–`b` (negative if it enters the shape).

@@ -1,7 +1,7 @@
 //! Exact minimum signed distance between a segment and an axis-aligned box.
 
 use super::point_box::point_box;
-use super::segment_circle::point_segment_distance;
+use super::segment_circle::{point_segment_distance, segment_circle_entry};
 use crate::Vec2;
 
 /// Parameter interval of the segment `a + t (b - a)`, `t ∈ [0, 1]`, inside the closed box (slab test).
@@ -26,6 +26,19 @@ fn clip(a: Vec2, b: Vec2, lo: Vec2, hi: Vec2) -> Option<(f64, f64)> {
         }
     }
     Some((t0, t1))
+}
+
+/// First parameter `t ∈ [0, 1]` where the segment enters the box grown by `inflate` (a rounded
+/// box: two crossed rectangles and four corner discs), `Some(0)` when `a` is inside, else `None`.
+pub fn segment_box_entry(a: Vec2, b: Vec2, center: Vec2, half_extents: Vec2, inflate: f64) -> Option<f64> {
+    let h = half_extents;
+    let rects = [Vec2::new(h.x + inflate, h.y), Vec2::new(h.x, h.y + inflate)];
+    let corners =
+        [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(sx, sy)| center + Vec2::new(sx * h.x, sy * h.y));
+    let from_rects = rects.into_iter().filter_map(|r| clip(a, b, center - r, center + r).map(|(t0, _)| t0));
+    let from_discs =
+        corners.into_iter().filter_map(|c| if inflate > 0.0 { segment_circle_entry(a, b, c, inflate) } else { None });
+    from_rects.chain(from_discs).reduce(f64::min)
 }
 
 /// Whether segments `a`–`b` and `c`–`d` intersect (closed segments, exact sign tests on f64).
@@ -114,6 +127,21 @@ mod tests {
             assert!(exact <= brute(a, b, c, h) + 1e-12, "{a:?} {b:?}");
             assert!((exact - brute(a, b, c, h)).abs() < 1e-4, "{a:?} {b:?}: {exact} vs {}", brute(a, b, c, h));
         }
+    }
+
+    #[test]
+    fn rounded_box_entry() {
+        let (c, h) = (Vec2::new(0.0, 0.0), Vec2::new(1.0, 1.0));
+        // Along x into the face grown by 0.5: enters at x = -1.5.
+        let t = segment_box_entry(Vec2::new(-3.0, 0.0), Vec2::new(1.0, 0.0), c, h, 0.5).unwrap();
+        assert!((t - 0.375).abs() < 1e-15);
+        // Towards a corner: enters the corner disc.
+        let a = Vec2::new(-3.0, -3.0);
+        let t = segment_box_entry(a, Vec2::new(0.0, 0.0), c, h, 0.5).unwrap();
+        let p = a.lerp(Vec2::new(0.0, 0.0), t);
+        assert!((point_box(p, c, h).0 - 0.5).abs() < 1e-12);
+        // Misses the rounded corner although it would hit the square-cornered grown box.
+        assert_eq!(segment_box_entry(Vec2::new(-1.45, -3.0), Vec2::new(-3.0, -1.45), c, h, 0.5), None);
     }
 
     #[test]

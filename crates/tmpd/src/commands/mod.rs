@@ -1,6 +1,8 @@
 //! One module per subcommand.
 
+pub mod data;
 pub mod demo;
+pub mod plan;
 pub mod render;
 pub mod scene;
 pub mod topo;

@@ -1,0 +1,200 @@
+//! Topo-A* (paper Sec. V-A; after Kim, Bhattacharya & Kumar 2014): 8-connected grid search over
+//! states (lattice point, homotopy key), rejecting states whose tether would wind `≥ W_th`.
+//!
+//! The key is the exact reduced sleeve ([`SleeveArena`], default) or, as in the paper, the winding
+//! vector quantised to `quantum`. A state's winding vector needs no per-move `atan2`: it is
+//! `W_hist + turns(p) − turns(start) + Σ cut crossings`, and the crossings are integer counts
+//! updated by sign tests.
+
+use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, HashMap};
+use std::sync::Arc;
+use tmpd_geom::Vec2;
+use tmpd_topo::{DEFAULT_THRESHOLD, FreeSpace, SleeveArena, angle_turns, cut_crossing};
+
+/// How Topo-A* tells homotopy classes apart in its closed set.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum AstarKey {
+    /// The exact reduced sleeve.
+    Exact,
+    /// The winding vector rounded to multiples of `quantum` (the paper's code: 0.1).
+    Winding {
+        /// Quantisation step.
+        quantum: f64,
+    },
+}
+
+/// Topo-A* parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TopoAstarConfig {
+    /// Lattice spacing (the paper: 0.01; its code: 0.005).
+    pub resolution: f64,
+    /// Homotopy key of the closed set.
+    pub key: AstarKey,
+    /// Tangle threshold `W_th`.
+    pub threshold: f64,
+    /// Robot radius used instead of the request's (the paper relaxes it to 0.02 for the grid);
+    /// `None` keeps the request's.
+    pub robot_radius: Option<f64>,
+}
+
+impl Default for TopoAstarConfig {
+    fn default() -> Self {
+        Self { resolution: 0.01, key: AstarKey::Exact, threshold: DEFAULT_THRESHOLD, robot_radius: Some(0.02) }
+    }
+}
+
+/// The Topo-A* planner. It triangulates a scene once and reuses it while the scene is unchanged.
+#[derive(Debug, Default)]
+pub struct TopoAstar {
+    /// Parameters.
+    pub cfg: TopoAstarConfig,
+    space: Option<(tmpd_geom::Scene, Arc<FreeSpace>)>,
+}
+
+impl TopoAstar {
+    /// A planner with these parameters.
+    pub fn new(cfg: TopoAstarConfig) -> Self {
+        Self { cfg, space: None }
+    }
+
+    fn space_for(&mut self, scene: &tmpd_geom::Scene) -> Result<Arc<FreeSpace>, PlanError> {
+        if let Some((s, space)) = &self.space {
+            if s == scene {
+                return Ok(space.clone());
+            }
+        }
+        let space = Arc::new(FreeSpace::new(scene)?);
+        self.space = Some((scene.clone(), space.clone()));
+        Ok(space)
+    }
+}
+
+const MOVES: [(i32, i32); 8] = [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)];
+
+struct State {
+    cell: (i32, i32),
+    parent: u32,
+    g: f64,
+    sleeve: u32,
+}
+
+impl Planner for TopoAstar {
+    fn name(&self) -> &'static str {
+        "topo-astar"
+    }
+
+    fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, _rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
+        let r = self.cfg.robot_radius.unwrap_or(req.robot_radius);
+        let req = PlanRequest { robot_radius: r, ..*req };
+        req.validate()?;
+        let clock = stop.start();
+        let scene = req.scene;
+        let (res, th) = (self.cfg.resolution, self.cfg.threshold);
+        let centers: Vec<Vec2> = scene.obstacles.iter().map(|o| o.shape.center()).collect();
+        let m = centers.len();
+        let base = req.tether.map_or_else(|| vec![0.0; m], |t| t.winding().to_vec());
+        let start_turns: Vec<f64> = centers.iter().map(|&o| angle_turns(req.start, o)).collect();
+        let pos = |c: (i32, i32)| req.start + Vec2::new(c.0 as f64 * res, c.1 as f64 * res);
+        let winding_at = |p: Vec2, crossings: &[i32], out: &mut [f64]| {
+            for k in 0..m {
+                out[k] = base[k] + angle_turns(p, centers[k]) - start_turns[k] + crossings[k] as f64;
+            }
+        };
+        let mut arena = match self.cfg.key {
+            AstarKey::Exact => Some(SleeveArena::new(self.space_for(scene)?)),
+            AstarKey::Winding { .. } => None,
+        };
+        let root_sleeve = match &mut arena {
+            Some(a) => a.root(req.start)?,
+            None => 0,
+        };
+        let mut states = vec![State { cell: (0, 0), parent: u32::MAX, g: 0.0, sleeve: root_sleeve }];
+        let mut crossings: Vec<i32> = vec![0; m];
+        let mut best: HashMap<((i32, i32), Box<[i32]>), u32> = HashMap::new();
+        let mut open = BinaryHeap::new();
+        let h = |p: Vec2| p.dist(req.goal);
+        open.push(Reverse((h(req.start).to_bits(), 0u32)));
+        let mut w = vec![0.0; m];
+        let mut edge_ok: HashMap<((i32, i32), usize), bool> = HashMap::new();
+        let mut it = 0;
+        while let Some(Reverse((_, si))) = open.pop() {
+            if clock.should_stop(it) {
+                return Err(PlanError::Timeout { best: None, iterations: it, time_s: clock.elapsed_s() });
+            }
+            let (cell, g, sleeve) = (states[si as usize].cell, states[si as usize].g, states[si as usize].sleeve);
+            if g.is_infinite() {
+                continue; // superseded by a cheaper state of the same (cell, key)
+            }
+            it += 1;
+            let p = pos(cell);
+            let cr: Vec<i32> = crossings[si as usize * m..(si as usize + 1) * m].to_vec();
+            if p.dist(req.goal) <= res * std::f64::consts::SQRT_2 && scene.segment_is_free(p, req.goal, r) {
+                let mut cg = cr.clone();
+                for k in 0..m {
+                    cg[k] += cut_crossing(p, req.goal, centers[k]) as i32;
+                }
+                winding_at(req.goal, &cg, &mut w);
+                if w.iter().all(|x| x.abs() < th) {
+                    let mut path = vec![req.goal];
+                    let mut i = si;
+                    while i != u32::MAX {
+                        path.push(pos(states[i as usize].cell));
+                        i = states[i as usize].parent;
+                    }
+                    path.reverse();
+                    path.dedup();
+                    let stats =
+                        PlanStats { time_s: clock.elapsed_s(), iterations: it, nodes: states.len(), restarts: 0 };
+                    return Ok(PlanOutcome { path, stats });
+                }
+            }
+            for (d, &(dx, dy)) in MOVES.iter().enumerate() {
+                let nc = (cell.0 + dx, cell.1 + dy);
+                let q = pos(nc);
+                let free = *edge_ok.entry((cell, d)).or_insert_with(|| scene.segment_is_free(p, q, r));
+                if !free {
+                    continue;
+                }
+                let mut nc_cr = cr.clone();
+                for k in 0..m {
+                    nc_cr[k] += cut_crossing(p, q, centers[k]) as i32;
+                }
+                winding_at(q, &nc_cr, &mut w);
+                if !w.iter().all(|x| x.abs() < th) {
+                    continue;
+                }
+                let (nsleeve, key): (u32, Box<[i32]>) = match (&mut arena, self.cfg.key) {
+                    (Some(a), _) => {
+                        let s = a.step(sleeve, p, q)?;
+                        (s, Box::new([s as i32]))
+                    }
+                    (None, AstarKey::Winding { quantum }) => {
+                        (0, w.iter().map(|x| (x / quantum).round() as i32).collect())
+                    }
+                    (None, AstarKey::Exact) => (0, Box::new([])),
+                };
+                let ng = g + p.dist(q);
+                let entry = best.entry((nc, key)).or_insert(u32::MAX);
+                if *entry != u32::MAX && states[*entry as usize].g <= ng + 1e-12 {
+                    continue;
+                }
+                let id = states.len() as u32;
+                states.push(State { cell: nc, parent: si, g: ng, sleeve: nsleeve });
+                crossings.extend_from_slice(&nc_cr);
+                if *entry != u32::MAX {
+                    // Superseded: mark the old state stale.
+                    states[*entry as usize].g = f64::INFINITY;
+                }
+                *entry = id;
+                open.push(Reverse(((ng + h(q)).to_bits(), id)));
+            }
+        }
+        Err(PlanError::NoPath("the tangle-free reachable lattice is exhausted".into()))
+    }
+}

@@ -1,0 +1,107 @@
+//! Topo-RRT (paper Sec. V-A): an RRT from the robot's position whose extensions are pruned when
+//! the tether of history ∪ branch would wind `≥ W_th` around an obstacle.
+//!
+//! Windings add over concatenation and the taut tether has the history's winding, so each node
+//! keeps the winding vector of its branch and the veto is `max |W_hist + W_branch| < W_th`: exact,
+//! with no taut tether computed in the loop.
+
+use crate::rrt_connect::sample_in_bounds;
+use crate::tree::{Tree, steer};
+use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
+use rand::{Rng, RngExt};
+use serde::{Deserialize, Serialize};
+use tmpd_geom::Vec2;
+use tmpd_topo::{DEFAULT_THRESHOLD, add_segment_winding};
+
+/// Topo-RRT parameters; defaults from the paper and its code.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TopoRrtConfig {
+    /// Extension length.
+    pub step: f64,
+    /// Probability of sampling the goal.
+    pub goal_bias: f64,
+    /// Iterations per tree.
+    pub iterations: usize,
+    /// New trees after a failed one.
+    pub restarts: usize,
+    /// Tangle threshold `W_th`.
+    pub threshold: f64,
+}
+
+impl Default for TopoRrtConfig {
+    fn default() -> Self {
+        Self { step: 0.05, goal_bias: 0.1, iterations: 50_000, restarts: 20, threshold: DEFAULT_THRESHOLD }
+    }
+}
+
+/// The Topo-RRT planner.
+#[derive(Clone, Debug, Default)]
+pub struct TopoRrt {
+    /// Parameters.
+    pub cfg: TopoRrtConfig,
+}
+
+/// Whether `base + w` stays below the threshold everywhere.
+fn untangled(base: &[f64], w: &[f64], th: f64) -> bool {
+    base.iter().zip(w).all(|(a, b)| (a + b).abs() < th)
+}
+
+impl Planner for TopoRrt {
+    fn name(&self) -> &'static str {
+        "topo-rrt"
+    }
+
+    fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
+        req.validate()?;
+        let clock = stop.start();
+        let centers: Vec<Vec2> = req.scene.obstacles.iter().map(|o| o.shape.center()).collect();
+        let m = centers.len();
+        let base = req.tether.map_or_else(|| vec![0.0; m], |t| t.winding().to_vec());
+        let (r, th, step) = (req.robot_radius, self.cfg.threshold, self.cfg.step);
+        let mut it = 0;
+        let mut w = vec![0.0; m];
+        for restart in 0..=self.cfg.restarts {
+            let mut tree = Tree::new(req.start);
+            let mut wind: Vec<f64> = vec![0.0; m]; // node-major winding vectors of the branches
+            for _ in 0..self.cfg.iterations {
+                if clock.should_stop(it) {
+                    return Err(PlanError::Timeout { best: None, iterations: it, time_s: clock.elapsed_s() });
+                }
+                it += 1;
+                let q =
+                    if rng.random_bool(self.cfg.goal_bias) { req.goal } else { sample_in_bounds(req.scene, r, rng) };
+                let n = tree.nearest(q);
+                let from = tree.point(n);
+                let to = steer(from, q, step);
+                if !req.scene.segment_is_free(from, to, r) {
+                    continue;
+                }
+                w.copy_from_slice(&wind[n * m..(n + 1) * m]);
+                add_segment_winding(from, to, &centers, &mut w);
+                if !untangled(&base, &w, th) {
+                    continue;
+                }
+                let i = tree.add(to, n);
+                wind.extend_from_slice(&w);
+                if to.dist(req.goal) <= step && req.scene.segment_is_free(to, req.goal, r) {
+                    add_segment_winding(to, req.goal, &centers, &mut w);
+                    if untangled(&base, &w, th) {
+                        let mut path = tree.path_to(i);
+                        if to != req.goal {
+                            path.push(req.goal);
+                        }
+                        let stats = PlanStats {
+                            time_s: clock.elapsed_s(),
+                            iterations: it,
+                            nodes: tree.len(),
+                            restarts: restart,
+                        };
+                        return Ok(PlanOutcome { path, stats });
+                    }
+                }
+            }
+        }
+        Err(PlanError::NoPath(format!("no tangle-free path after {} trees", self.cfg.restarts + 1)))
+    }
+}

@@ -1,0 +1,38 @@
+//! The expert pipeline on the dense2d map.
+#![allow(clippy::unwrap_used)]
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use tmpd_geom::{Vec2, base_map};
+use tmpd_plan::{ExpertConfig, expert_trajectory};
+
+#[test]
+fn expert_trajectories_are_smooth_and_collision_free() {
+    let scene = base_map("dense2d").unwrap();
+    let cfg = ExpertConfig::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let (mut ok, mut tried) = (0, 0);
+    let t0 = std::time::Instant::now();
+    while tried < 40 {
+        let s = Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        let g = Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        if !(scene.point_is_free(s, cfg.robot_radius) && scene.point_is_free(g, cfg.robot_radius) && s.dist(g) > 1.0) {
+            continue;
+        }
+        tried += 1;
+        if let Ok(t) = expert_trajectory(&scene, s, g, &cfg, &mut rng) {
+            ok += 1;
+            assert_eq!(t.len(), 64);
+            assert!(t[0].dist(s) < 1e-3 && t[63].dist(g) < 1e-3, "{:?} {:?}", t[0], t[63]);
+            assert!(t.windows(2).all(|w| scene.segment_is_free(w[0], w[1], cfg.robot_radius)));
+            let acc: f64 = t.windows(3).map(|w| (w[2] - w[1] * 2.0 + w[0]).norm()).sum();
+            let len: f64 = tmpd_geom::polyline_length(&t);
+            eprintln!(
+                "len {len:.3} sum|Δ²| {acc:.4} max step {:.4}",
+                t.windows(2).map(|w| w[0].dist(w[1])).fold(0.0, f64::max)
+            );
+        }
+    }
+    eprintln!("{ok}/{tried} in {:?}", t0.elapsed());
+    assert!(ok * 10 >= tried * 6, "{ok}/{tried}");
+}

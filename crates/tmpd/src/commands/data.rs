@@ -1,0 +1,162 @@
+//! `tmpd data`: the expert dataset (RRTConnect → B-spline → GPMP), in parallel over contexts,
+//! resumable, written atomically as safetensors plus a JSON sidecar.
+
+use crate::io::{write_atomic, write_text_atomic};
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde_json::{Value, json};
+use sha2::{Digest, Sha256};
+use std::collections::{BTreeMap, HashMap};
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+use tmpd_geom::base_map;
+use tmpd_plan::{ContextData, DataConfig, Dataset, Rejections, generate_context};
+
+/// Arguments of `tmpd data`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Base map to generate on.
+    #[arg(long, default_value = "dense2d")]
+    map: String,
+    /// Number of start/goal contexts.
+    #[arg(long, default_value_t = 500)]
+    contexts: usize,
+    /// Trajectories per context.
+    #[arg(long, default_value_t = 20)]
+    per_context: usize,
+    /// Seed of the run.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output safetensors file (a `.json` sidecar is written beside it).
+    #[arg(long, default_value = "data/dense2d.safetensors")]
+    out: PathBuf,
+    /// Worker threads (default: all cores). The result does not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Hide the progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// The journal of finished contexts, `OUT.partial.jsonl`: a header line naming the run, then one
+/// line per context. A run that is interrupted resumes from it; a torn last line is ignored.
+fn journal_path(out: &Path) -> PathBuf {
+    out.with_extension("partial.jsonl")
+}
+
+fn read_journal(path: &Path, header: &Value) -> Result<BTreeMap<usize, ContextData>> {
+    let mut done = BTreeMap::new();
+    let Ok(file) = std::fs::File::open(path) else { return Ok(done) };
+    let mut lines = std::io::BufReader::new(file).lines();
+    match lines.next() {
+        Some(Ok(first)) if serde_json::from_str::<Value>(&first).ok().as_ref() == Some(header) => {}
+        Some(_) => bail!("{} belongs to a run with other parameters; delete it to start afresh", path.display()),
+        None => return Ok(done),
+    }
+    for line in lines {
+        let Ok(line) = line else { break };
+        match serde_json::from_str::<ContextData>(&line) {
+            Ok(c) => {
+                done.insert(c.index, c);
+            }
+            Err(_) => break, // torn by an interruption
+        }
+    }
+    Ok(done)
+}
+
+/// Runs `tmpd data`.
+pub fn run(a: Args) -> Result<()> {
+    let scene = base_map(&a.map)?;
+    let cfg = DataConfig { contexts: a.contexts, per_context: a.per_context, ..DataConfig::default() };
+    if cfg.contexts == 0 || cfg.per_context == 0 {
+        bail!("--contexts and --per-context must be positive");
+    }
+    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let header = json!({"journal": "tmpd data", "map": a.map, "seed": a.seed, "config": cfg});
+    let jpath = journal_path(&a.out);
+    let mut done = read_journal(&jpath, &header)?;
+    // Rewrite the journal without a torn tail, then append to it.
+    let mut text = serde_json::to_string(&header)? + "\n";
+    for c in done.values() {
+        text += &(serde_json::to_string(c)? + "\n");
+    }
+    write_text_atomic(&jpath, &text)?;
+    let journal = Mutex::new(std::fs::OpenOptions::new().append(true).open(&jpath)?);
+    let todo: Vec<usize> = (0..cfg.contexts).filter(|i| !done.contains_key(i)).collect();
+    if !done.is_empty() {
+        eprintln!("resuming: {} of {} contexts already done ({})", done.len(), cfg.contexts, jpath.display());
+    }
+    let bar = if a.quiet { ProgressBar::hidden() } else { ProgressBar::new(cfg.contexts as u64) };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} contexts  {elapsed} elapsed, eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(done.len() as u64);
+    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    let t0 = Instant::now();
+    let fresh: Vec<ContextData> = pool.install(|| {
+        todo.par_iter()
+            .map(|&i| {
+                let c = generate_context(&scene, &cfg, a.seed, i);
+                let line = serde_json::to_string(&c).unwrap_or_default() + "\n";
+                if let Ok(mut f) = journal.lock() {
+                    let _ = f.write_all(line.as_bytes()).and_then(|()| f.flush());
+                }
+                bar.inc(1);
+                c
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let gen_time = t0.elapsed().as_secs_f64();
+    for c in fresh {
+        done.insert(c.index, c);
+    }
+    let contexts: Vec<ContextData> = done.into_values().collect();
+    let mut rejections = Rejections::default();
+    for c in &contexts {
+        rejections += c.rejections;
+    }
+    let dataset = Dataset::from_contexts(cfg.expert.horizon, &contexts);
+    let meta = HashMap::from([("map".to_string(), a.map.clone()), ("seed".to_string(), a.seed.to_string())]);
+    let bytes = dataset.to_safetensors(meta)?;
+    write_atomic(&a.out, |tmp| std::fs::write(tmp, &bytes).map_err(Into::into))?;
+    let sidecar = json!({
+        "file": a.out.file_name().map(|f| f.to_string_lossy().into_owned()),
+        "sha256": format!("{:x}", Sha256::digest(&bytes)),
+        "map": a.map,
+        "seed": a.seed,
+        "contexts": contexts.len(),
+        "per_context": cfg.per_context,
+        "trajectories": dataset.len(),
+        "horizon": cfg.expert.horizon,
+        "tensors": {"trajectories": [dataset.len(), cfg.expert.horizon, 2], "start": [dataset.len(), 2], "goal": [dataset.len(), 2], "context": [dataset.len()]},
+        "rejections": rejections,
+        "threads": threads,
+        "time_s": gen_time,
+        "config": cfg,
+        "tmpd_version": env!("CARGO_PKG_VERSION"),
+        "command": std::env::args().collect::<Vec<_>>().join(" "),
+    });
+    write_text_atomic(&a.out.with_extension("json"), &(serde_json::to_string_pretty(&sidecar)? + "\n"))?;
+    std::fs::remove_file(&jpath).ok();
+    println!(
+        "{} trajectories ({} contexts) in {:.1} s on {} threads; rejected: {} without an RRT path, {} in collision, {} pairs replaced -> {}",
+        dataset.len(),
+        contexts.len(),
+        gen_time,
+        threads,
+        rejections.no_rrt_path,
+        rejections.collision,
+        rejections.replaced_pairs,
+        a.out.display()
+    );
+    Ok(())
+}

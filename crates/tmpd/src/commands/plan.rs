@@ -1,0 +1,122 @@
+//! `tmpd plan`: one planning query with any planner.
+
+use crate::io::{read_path, read_scene};
+use anyhow::{Context, Result, bail};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde_json::json;
+use std::path::PathBuf;
+use std::sync::Arc;
+use tmpd_geom::Vec2;
+use tmpd_plan::{PlanRequest, Planner, RrtConnect, StopCondition, TopoAstar, TopoRrt};
+use tmpd_topo::{DEFAULT_THRESHOLD, FreeSpace, PATH_TOLERANCE, TetherState};
+
+/// The planners `tmpd plan` knows.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum PlannerName {
+    /// Bidirectional RRT (tether-blind).
+    RrtConnect,
+    /// RRT pruning tangled branches (paper baseline).
+    TopoRrt,
+    /// Grid A* over (cell, homotopy class), pruning tangled states (paper baseline).
+    TopoAstar,
+}
+
+impl PlannerName {
+    fn build(self) -> Box<dyn Planner> {
+        match self {
+            PlannerName::RrtConnect => Box::new(RrtConnect::default()),
+            PlannerName::TopoRrt => Box::new(TopoRrt::default()),
+            PlannerName::TopoAstar => Box::new(TopoAstar::default()),
+        }
+    }
+}
+
+/// Parses `x,y`.
+pub fn parse_point(s: &str) -> Result<Vec2, String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let nums: Vec<f64> = parts.iter().filter_map(|p| p.trim().parse().ok()).collect();
+    match nums.as_slice() {
+        [x, y] if parts.len() == 2 && x.is_finite() && y.is_finite() => Ok(Vec2::new(*x, *y)),
+        _ => Err(format!("expected two finite numbers as x,y, got '{s}'")),
+    }
+}
+
+/// Arguments of `tmpd plan`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Which planner.
+    #[arg(long, value_enum)]
+    planner: PlannerName,
+    /// Scene JSON file.
+    #[arg(long)]
+    scene: PathBuf,
+    /// Start `x,y` (the robot's position: the end of the tether, if one is given).
+    #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
+    start: Vec2,
+    /// Goal `x,y`.
+    #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
+    goal: Vec2,
+    /// Executed history from the anchor to the start (Path JSON); without it the anchor is the start.
+    #[arg(long)]
+    tether: Option<PathBuf>,
+    /// Robot radius (Topo-A* uses the paper's 0.02 on its grid).
+    #[arg(long, default_value_t = 0.05)]
+    robot_radius: f64,
+    /// Seed of the planner's randomness.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Time limit in seconds.
+    #[arg(long, default_value_t = 30.0)]
+    timeout: f64,
+}
+
+/// Runs `tmpd plan`.
+pub fn run(a: Args) -> Result<()> {
+    if !(a.robot_radius >= 0.0 && a.robot_radius.is_finite()) {
+        bail!("--robot-radius must be a finite non-negative number");
+    }
+    if !(a.timeout > 0.0 && a.timeout.is_finite()) {
+        bail!("--timeout must be a positive number of seconds");
+    }
+    let scene = read_scene(&a.scene)?;
+    PlanRequest { scene: &scene, robot_radius: a.robot_radius, start: a.start, goal: a.goal, tether: None }
+        .validate()?;
+    let space = Arc::new(FreeSpace::new(&scene).with_context(|| format!("scene file {}", a.scene.display()))?);
+    let tether = match &a.tether {
+        Some(file) => {
+            let hist = read_path(file)?;
+            scene.check_path(&hist, 0.0, PATH_TOLERANCE).with_context(|| format!("tether file {}", file.display()))?;
+            if hist.last().is_some_and(|e| e.dist(a.start) > 1e-9) {
+                bail!("tether file {} ends at {:?}, not at the start {:?}", file.display(), hist.last(), a.start);
+            }
+            TetherState::from_path(space.clone(), &hist).with_context(|| format!("tether file {}", file.display()))?
+        }
+        None => TetherState::new(space.clone(), a.start).context("the start")?,
+    };
+    let mut planner = a.planner.build();
+    let req = PlanRequest {
+        scene: &scene,
+        robot_radius: a.robot_radius,
+        start: a.start,
+        goal: a.goal,
+        tether: Some(&tether),
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
+    let out = planner
+        .plan(&req, &StopCondition::time(a.timeout), &mut rng)
+        .with_context(|| format!("{} found no path", planner.name()))?;
+    let mut after = tether.clone();
+    after.extend(&out.path).context("the planned path")?;
+    let max_abs_winding = after.max_abs_winding();
+    let result = json!({
+        "planner": planner.name(),
+        "path": out.path.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
+        "time_s": out.stats.time_s,
+        "tangle_free": max_abs_winding < DEFAULT_THRESHOLD,
+        "max_abs_winding": max_abs_winding,
+        "stats": out.stats,
+    });
+    println!("{result}");
+    Ok(())
+}
