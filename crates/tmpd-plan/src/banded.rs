@@ -37,7 +37,7 @@ impl Banded {
                     s -= l[i][i - m] * l[j][j - m];
                 }
                 if k == 0 {
-                    if !(s > 0.0) {
+                    if s.is_nan() || s <= 0.0 {
                         return None;
                     }
                     l[i][0] = s.sqrt();
@@ -70,6 +70,7 @@ mod tests {
     use super::*;
 
     #[test]
+    #[allow(clippy::needless_range_loop)]
     fn matches_a_dense_solve() {
         let n = 20;
         let mut a = Banded::zeros(n);

@@ -77,6 +77,9 @@ impl TopoAstar {
 
 const MOVES: [(i32, i32); 8] = [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)];
 
+/// A lattice point and a homotopy key (a sleeve id, or a quantised winding vector).
+type ClassKey = ((i32, i32), Box<[i32]>);
+
 struct State {
     cell: (i32, i32),
     parent: u32,
@@ -116,7 +119,7 @@ impl Planner for TopoAstar {
         };
         let mut states = vec![State { cell: (0, 0), parent: u32::MAX, g: 0.0, sleeve: root_sleeve }];
         let mut crossings: Vec<i32> = vec![0; m];
-        let mut best: HashMap<((i32, i32), Box<[i32]>), u32> = HashMap::new();
+        let mut best: HashMap<ClassKey, u32> = HashMap::new();
         let mut open = BinaryHeap::new();
         let h = |p: Vec2| p.dist(req.goal);
         open.push(Reverse((h(req.start).to_bits(), 0u32)));

@@ -125,7 +125,8 @@ pub fn run(a: Args) -> Result<()> {
         rejections += c.rejections;
     }
     let dataset = Dataset::from_contexts(cfg.expert.horizon, &contexts);
-    let meta = HashMap::from([("map".to_string(), a.map.clone()), ("seed".to_string(), a.seed.to_string())]);
+    // One metadata entry: a HashMap's order is random, and the file must be the same every run.
+    let meta = HashMap::from([("tmpd".to_string(), json!({"map": a.map, "seed": a.seed}).to_string())]);
     let bytes = dataset.to_safetensors(meta)?;
     write_atomic(&a.out, |tmp| std::fs::write(tmp, &bytes).map_err(Into::into))?;
     let sidecar = json!({

@@ -8,7 +8,7 @@ use serde_json::json;
 use std::path::PathBuf;
 use std::sync::Arc;
 use tmpd_geom::Vec2;
-use tmpd_plan::{PlanRequest, Planner, RrtConnect, StopCondition, TopoAstar, TopoRrt};
+use tmpd_plan::{AstarKey, PlanRequest, Planner, RrtConnect, StopCondition, TopoAstar, TopoAstarConfig, TopoRrt};
 use tmpd_topo::{DEFAULT_THRESHOLD, FreeSpace, PATH_TOLERANCE, TetherState};
 
 /// The planners `tmpd plan` knows.
@@ -22,12 +22,28 @@ pub enum PlannerName {
     TopoAstar,
 }
 
+/// Topo-A*'s closed-set key on the command line.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum KeyName {
+    /// The exact reduced sleeve.
+    Exact,
+    /// The paper's winding vector quantised to 0.1.
+    Winding,
+}
+
 impl PlannerName {
-    fn build(self) -> Box<dyn Planner> {
+    fn build(self, a: &Args) -> Box<dyn Planner> {
         match self {
             PlannerName::RrtConnect => Box::new(RrtConnect::default()),
             PlannerName::TopoRrt => Box::new(TopoRrt::default()),
-            PlannerName::TopoAstar => Box::new(TopoAstar::default()),
+            PlannerName::TopoAstar => Box::new(TopoAstar::new(TopoAstarConfig {
+                resolution: a.astar_resolution,
+                key: match a.astar_key {
+                    KeyName::Exact => AstarKey::Exact,
+                    KeyName::Winding => AstarKey::Winding { quantum: 0.1 },
+                },
+                ..TopoAstarConfig::default()
+            })),
         }
     }
 }
@@ -69,12 +85,21 @@ pub struct Args {
     /// Time limit in seconds.
     #[arg(long, default_value_t = 30.0)]
     timeout: f64,
+    /// Topo-A* lattice spacing (the paper: 0.01; its code: 0.005).
+    #[arg(long, default_value_t = 0.01)]
+    astar_resolution: f64,
+    /// Topo-A* homotopy key.
+    #[arg(long, value_enum, default_value = "exact")]
+    astar_key: KeyName,
 }
 
 /// Runs `tmpd plan`.
 pub fn run(a: Args) -> Result<()> {
     if !(a.robot_radius >= 0.0 && a.robot_radius.is_finite()) {
         bail!("--robot-radius must be a finite non-negative number");
+    }
+    if !(a.astar_resolution > 0.0 && a.astar_resolution.is_finite()) {
+        bail!("--astar-resolution must be a positive number");
     }
     if !(a.timeout > 0.0 && a.timeout.is_finite()) {
         bail!("--timeout must be a positive number of seconds");
@@ -94,7 +119,7 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => TetherState::new(space.clone(), a.start).context("the start")?,
     };
-    let mut planner = a.planner.build();
+    let mut planner = a.planner.build(&a);
     let req = PlanRequest {
         scene: &scene,
         robot_radius: a.robot_radius,

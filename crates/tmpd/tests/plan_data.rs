@@ -1,0 +1,130 @@
+//! `tmpd plan` and `tmpd data`: outputs, determinism, resume, bad input.
+#![allow(clippy::unwrap_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn tmpd(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tmpd")).args(args).output().expect("runs")
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tmpd-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn s(p: &Path) -> String {
+    p.to_string_lossy().into_owned()
+}
+
+fn fails_with(out: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "should fail: {err}");
+    assert!(err.contains(needle), "stderr lacks '{needle}': {err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+const SCENE: &str = r#"{"bounds": {"min": [-1, -1], "max": [1, 1]}, "obstacles": [{"type": "circle", "center": [0, 0], "radius": 0.2}]}"#;
+
+#[test]
+fn plan_prints_the_contract_json_for_every_planner() {
+    let d = dir("plan");
+    let scene = d.join("s.json");
+    std::fs::write(&scene, SCENE).unwrap();
+    // A tether that has wound 0.8 turns around the circle ending at (0.5, -0.3).
+    let pts: Vec<String> = (0..=80)
+        .map(|i| {
+            let t = std::f64::consts::TAU * (0.8 * i as f64 / 80.0);
+            format!("[{}, {}]", 0.5 * t.cos(), 0.5 * t.sin())
+        })
+        .collect();
+    let tether = d.join("t.json");
+    std::fs::write(&tether, format!("{{\"points\": [{}]}}", pts.join(","))).unwrap();
+    let end = {
+        let t = std::f64::consts::TAU * 0.8;
+        format!("{},{}", 0.5 * t.cos(), 0.5 * t.sin())
+    };
+    for planner in ["rrt-connect", "topo-rrt", "topo-astar"] {
+        let out = tmpd(&["plan", "--planner", planner, "--scene", &s(&scene), "--start", &end, "--goal", "0.5,0.05", "--tether", &s(&tether), "--seed", "3"]);
+        assert!(out.status.success(), "{planner}: {}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["planner"], planner);
+        let path = v["path"].as_array().unwrap();
+        assert!(path.len() >= 2);
+        assert!((path.last().unwrap()[0].as_f64().unwrap() - 0.5).abs() < 1e-12);
+        assert!(v["time_s"].as_f64().unwrap() >= 0.0 && v["stats"]["iterations"].as_u64().unwrap() > 0);
+        let w = v["max_abs_winding"].as_f64().unwrap();
+        assert_eq!(v["tangle_free"], w < 0.95);
+        if planner != "rrt-connect" {
+            assert_eq!(v["tangle_free"], true, "{planner}: {w}");
+        }
+        let again = tmpd(&["plan", "--planner", planner, "--scene", &s(&scene), "--start", &end, "--goal", "0.5,0.05", "--tether", &s(&tether), "--seed", "3"]);
+        let v2: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
+        assert_eq!(v["path"], v2["path"], "{planner} is deterministic for a seed");
+    }
+}
+
+#[test]
+fn plan_rejects_bad_queries() {
+    let d = dir("plan-bad");
+    let scene = d.join("s.json");
+    std::fs::write(&scene, SCENE).unwrap();
+    let sc = s(&scene);
+    fails_with(&tmpd(&["plan", "--planner", "rrt-connect", "--scene", &sc, "--start", "0,0", "--goal", "0.5,0.5"]), "the start (0, 0) is in collision");
+    fails_with(&tmpd(&["plan", "--planner", "topo-astar", "--scene", &sc, "--start", "-0.5,-0.5", "--goal", "3,0"]), "the goal (3, 0)");
+    fails_with(&tmpd(&["plan", "--planner", "rrt-connect", "--scene", &sc, "--start", "-0.5,nan", "--goal", "0.5,0.5"]), "expected two finite numbers");
+    fails_with(&tmpd(&["plan", "--planner", "rrt-connect", "--scene", &sc, "--start", "-0.5", "--goal", "0.5,0.5"]), "expected two finite numbers");
+    let tether = d.join("t.json");
+    std::fs::write(&tether, r#"{"points": [[-0.5, -0.5], [-0.4, -0.5]]}"#).unwrap();
+    fails_with(&tmpd(&["plan", "--planner", "rrt-connect", "--scene", &sc, "--start", "-0.5,-0.6", "--goal", "0.5,0.5", "--tether", &s(&tether)]), "not at the start");
+    // A goal walled in by boxes: no path, non-zero exit.
+    let walled = d.join("w.json");
+    std::fs::write(&walled, r#"{"bounds": {"min": [-1, -1], "max": [1, 1]}, "obstacles": [
+        {"type": "box", "center": [0.7, 0.5], "half_extents": [0.02, 0.22]}, {"type": "box", "center": [0.3, 0.5], "half_extents": [0.02, 0.22]},
+        {"type": "box", "center": [0.5, 0.7], "half_extents": [0.22, 0.02]}, {"type": "box", "center": [0.5, 0.3], "half_extents": [0.22, 0.02]}]}"#).unwrap();
+    fails_with(&tmpd(&["plan", "--planner", "rrt-connect", "--scene", &s(&walled), "--start", "-0.5,-0.5", "--goal", "0.5,0.5", "--timeout", "1"]), "found no path");
+}
+
+fn sidecar(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p.with_extension("json")).unwrap()).unwrap()
+}
+
+#[test]
+fn data_is_deterministic_resumable_and_documented() {
+    let d = dir("data");
+    let a = d.join("a.safetensors");
+    let out = tmpd(&["data", "--contexts", "3", "--per-context", "4", "--seed", "5", "--out", &s(&a), "--quiet"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let meta = sidecar(&a);
+    assert_eq!(meta["trajectories"], 12);
+    assert_eq!(meta["tensors"]["trajectories"], serde_json::json!([12, 64, 2]));
+    let bytes = std::fs::read(&a).unwrap();
+    let ds = tmpd_plan::Dataset::from_safetensors(&bytes).unwrap();
+    assert_eq!((ds.len(), ds.horizon), (12, 64));
+    assert_eq!(ds.context, vec![0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2]);
+    // One thread gives the same file.
+    let b = d.join("b.safetensors");
+    assert!(tmpd(&["data", "--contexts", "3", "--per-context", "4", "--seed", "5", "--out", &s(&b), "--threads", "1", "--quiet"]).status.success());
+    assert!(std::fs::read(&b).unwrap() == bytes, "one thread gives the same bytes");
+    // Resume: a journal holding context 1 and a torn line; the result is the same file.
+    let c = d.join("c.safetensors");
+    let header = serde_json::json!({"journal": "tmpd data", "map": "dense2d", "seed": 5,
+        "config": tmpd_plan::DataConfig { contexts: 3, per_context: 4, ..Default::default() }});
+    let scene = tmpd_geom::base_map("dense2d").unwrap();
+    let cfg = tmpd_plan::DataConfig { contexts: 3, per_context: 4, ..Default::default() };
+    let ctx1 = tmpd_plan::generate_context(&scene, &cfg, 5, 1);
+    std::fs::write(c.with_extension("partial.jsonl"), format!("{header}\n{}\n{{\"index\": 2, \"sta", serde_json::to_string(&ctx1).unwrap())).unwrap();
+    let out = tmpd(&["data", "--contexts", "3", "--per-context", "4", "--seed", "5", "--out", &s(&c), "--quiet"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("resuming: 1 of 3"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::read(&c).unwrap() == bytes, "a resumed run gives the same bytes");
+    assert!(!c.with_extension("partial.jsonl").exists(), "journal removed when done");
+    // A journal from other parameters is refused, not mixed in.
+    std::fs::write(c.with_extension("partial.jsonl"), "{\"journal\": \"tmpd data\", \"seed\": 99}\n").unwrap();
+    fails_with(&tmpd(&["data", "--contexts", "3", "--per-context", "4", "--seed", "5", "--out", &s(&c), "--quiet"]), "other parameters");
+    fails_with(&tmpd(&["data", "--contexts", "0", "--out", &s(&c)]), "must be positive");
+    fails_with(&tmpd(&["data", "--map", "atlantis", "--out", &s(&c)]), "unknown base map");
+    // Corrupt files are clear errors.
+    assert!(tmpd_plan::Dataset::from_safetensors(b"not a file").is_err());
+}
