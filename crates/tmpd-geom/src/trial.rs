@@ -32,7 +32,14 @@ pub struct TrialConfig {
 
 impl Default for TrialConfig {
     fn default() -> Self {
-        Self { waypoints: 5, robot_radius: 0.05, min_step: 1.0, min_separation: 0.3, tries: 100_000, reach_resolution: 0.01 }
+        Self {
+            waypoints: 5,
+            robot_radius: 0.05,
+            min_step: 1.0,
+            min_separation: 0.3,
+            tries: 100_000,
+            reach_resolution: 0.01,
+        }
     }
 }
 
@@ -102,9 +109,15 @@ impl Reach {
             stack.push(seed);
             while let Some(k) = stack.pop() {
                 let (i, j) = (k % nx, k / nx);
-                let nbrs = [(i + 1 < nx).then(|| k + 1), (i > 0).then(|| k - 1), (j + 1 < ny).then(|| k + nx), (j > 0).then(|| k - nx)];
+                let nbrs = [
+                    (i + 1 < nx).then(|| k + 1),
+                    (i > 0).then(|| k - 1),
+                    (j + 1 < ny).then(|| k + nx),
+                    (j > 0).then(|| k - nx),
+                ];
                 for n in nbrs.into_iter().flatten() {
-                    if free[n] && label[n] == Self::NONE && scene.segment_is_free(at(i, j), at(n % nx, n / nx), radius) {
+                    if free[n] && label[n] == Self::NONE && scene.segment_is_free(at(i, j), at(n % nx, n / nx), radius)
+                    {
                         label[n] = seed as u32;
                         stack.push(n);
                     }
@@ -125,7 +138,8 @@ impl Reach {
 
     /// The component of a free point: that of a surrounding lattice point it sees directly.
     fn component(&self, scene: &Scene, p: Vec2) -> Option<u32> {
-        let (fi, fj) = (((p.x - self.lo.x) / self.res).floor() as isize, ((p.y - self.lo.y) / self.res).floor() as isize);
+        let (fi, fj) =
+            (((p.x - self.lo.x) / self.res).floor() as isize, ((p.y - self.lo.y) / self.res).floor() as isize);
         for (di, dj) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
             let (i, j) = (fi + di, fj + dj);
             if i < 0 || j < 0 || i as usize >= self.nx || j as usize >= self.ny {

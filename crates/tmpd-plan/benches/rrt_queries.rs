@@ -29,7 +29,20 @@ fn main() {
     let mut text = format!("{}\n", queries.len());
     for (scene, a, b) in &queries {
         let (lo, hi) = (scene.bounds.min, scene.bounds.max);
-        writeln!(text, "{} {radius} {} {} {} {} {} {} {} {}", scene.obstacles.len(), a.x, a.y, b.x, b.y, lo.x, lo.y, hi.x, hi.y).ok();
+        writeln!(
+            text,
+            "{} {radius} {} {} {} {} {} {} {} {}",
+            scene.obstacles.len(),
+            a.x,
+            a.y,
+            b.x,
+            b.y,
+            lo.x,
+            lo.y,
+            hi.x,
+            hi.y
+        )
+        .ok();
         for o in &scene.obstacles {
             match o.shape {
                 Shape::Circle { center, radius } => writeln!(text, "c {} {} {radius} 0", center.x, center.y).ok(),

@@ -47,7 +47,21 @@ fn plan_prints_the_contract_json_for_every_planner() {
         format!("{},{}", 0.5 * t.cos(), 0.5 * t.sin())
     };
     for planner in ["rrt-connect", "topo-rrt", "topo-astar"] {
-        let out = tmpd(&["plan", "--planner", planner, "--scene", &s(&scene), "--start", &end, "--goal", "0.5,0.05", "--tether", &s(&tether), "--seed", "3"]);
+        let out = tmpd(&[
+            "plan",
+            "--planner",
+            planner,
+            "--scene",
+            &s(&scene),
+            "--start",
+            &end,
+            "--goal",
+            "0.5,0.05",
+            "--tether",
+            &s(&tether),
+            "--seed",
+            "3",
+        ]);
         assert!(out.status.success(), "{planner}: {}", String::from_utf8_lossy(&out.stderr));
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_eq!(v["planner"], planner);
@@ -60,7 +74,21 @@ fn plan_prints_the_contract_json_for_every_planner() {
         if planner != "rrt-connect" {
             assert_eq!(v["tangle_free"], true, "{planner}: {w}");
         }
-        let again = tmpd(&["plan", "--planner", planner, "--scene", &s(&scene), "--start", &end, "--goal", "0.5,0.05", "--tether", &s(&tether), "--seed", "3"]);
+        let again = tmpd(&[
+            "plan",
+            "--planner",
+            planner,
+            "--scene",
+            &s(&scene),
+            "--start",
+            &end,
+            "--goal",
+            "0.5,0.05",
+            "--tether",
+            &s(&tether),
+            "--seed",
+            "3",
+        ]);
         let v2: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
         assert_eq!(v["path"], v2["path"], "{planner} is deterministic for a seed");
     }
@@ -72,19 +100,61 @@ fn plan_rejects_bad_queries() {
     let scene = d.join("s.json");
     std::fs::write(&scene, SCENE).unwrap();
     let sc = s(&scene);
-    fails_with(&tmpd(&["plan", "--planner", "rrt-connect", "--scene", &sc, "--start", "0,0", "--goal", "0.5,0.5"]), "the start (0, 0) is in collision");
-    fails_with(&tmpd(&["plan", "--planner", "topo-astar", "--scene", &sc, "--start", "-0.5,-0.5", "--goal", "3,0"]), "the goal (3, 0)");
-    fails_with(&tmpd(&["plan", "--planner", "rrt-connect", "--scene", &sc, "--start", "-0.5,nan", "--goal", "0.5,0.5"]), "expected two finite numbers");
-    fails_with(&tmpd(&["plan", "--planner", "rrt-connect", "--scene", &sc, "--start", "-0.5", "--goal", "0.5,0.5"]), "expected two finite numbers");
+    fails_with(
+        &tmpd(&["plan", "--planner", "rrt-connect", "--scene", &sc, "--start", "0,0", "--goal", "0.5,0.5"]),
+        "the start (0, 0) is in collision",
+    );
+    fails_with(
+        &tmpd(&["plan", "--planner", "topo-astar", "--scene", &sc, "--start", "-0.5,-0.5", "--goal", "3,0"]),
+        "the goal (3, 0)",
+    );
+    fails_with(
+        &tmpd(&["plan", "--planner", "rrt-connect", "--scene", &sc, "--start", "-0.5,nan", "--goal", "0.5,0.5"]),
+        "expected two finite numbers",
+    );
+    fails_with(
+        &tmpd(&["plan", "--planner", "rrt-connect", "--scene", &sc, "--start", "-0.5", "--goal", "0.5,0.5"]),
+        "expected two finite numbers",
+    );
     let tether = d.join("t.json");
     std::fs::write(&tether, r#"{"points": [[-0.5, -0.5], [-0.4, -0.5]]}"#).unwrap();
-    fails_with(&tmpd(&["plan", "--planner", "rrt-connect", "--scene", &sc, "--start", "-0.5,-0.6", "--goal", "0.5,0.5", "--tether", &s(&tether)]), "not at the start");
+    fails_with(
+        &tmpd(&[
+            "plan",
+            "--planner",
+            "rrt-connect",
+            "--scene",
+            &sc,
+            "--start",
+            "-0.5,-0.6",
+            "--goal",
+            "0.5,0.5",
+            "--tether",
+            &s(&tether),
+        ]),
+        "not at the start",
+    );
     // A goal walled in by boxes: no path, non-zero exit.
     let walled = d.join("w.json");
     std::fs::write(&walled, r#"{"bounds": {"min": [-1, -1], "max": [1, 1]}, "obstacles": [
         {"type": "box", "center": [0.7, 0.5], "half_extents": [0.02, 0.22]}, {"type": "box", "center": [0.3, 0.5], "half_extents": [0.02, 0.22]},
         {"type": "box", "center": [0.5, 0.7], "half_extents": [0.22, 0.02]}, {"type": "box", "center": [0.5, 0.3], "half_extents": [0.22, 0.02]}]}"#).unwrap();
-    fails_with(&tmpd(&["plan", "--planner", "rrt-connect", "--scene", &s(&walled), "--start", "-0.5,-0.5", "--goal", "0.5,0.5", "--timeout", "1"]), "found no path");
+    fails_with(
+        &tmpd(&[
+            "plan",
+            "--planner",
+            "rrt-connect",
+            "--scene",
+            &s(&walled),
+            "--start",
+            "-0.5,-0.5",
+            "--goal",
+            "0.5,0.5",
+            "--timeout",
+            "1",
+        ]),
+        "found no path",
+    );
 }
 
 fn sidecar(p: &Path) -> serde_json::Value {
@@ -106,7 +176,24 @@ fn data_is_deterministic_resumable_and_documented() {
     assert_eq!(ds.context, vec![0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2]);
     // One thread gives the same file.
     let b = d.join("b.safetensors");
-    assert!(tmpd(&["data", "--contexts", "3", "--per-context", "4", "--seed", "5", "--out", &s(&b), "--threads", "1", "--quiet"]).status.success());
+    assert!(
+        tmpd(&[
+            "data",
+            "--contexts",
+            "3",
+            "--per-context",
+            "4",
+            "--seed",
+            "5",
+            "--out",
+            &s(&b),
+            "--threads",
+            "1",
+            "--quiet"
+        ])
+        .status
+        .success()
+    );
     assert!(std::fs::read(&b).unwrap() == bytes, "one thread gives the same bytes");
     // Resume: a journal holding context 1 and a torn line; the result is the same file.
     let c = d.join("c.safetensors");
@@ -115,14 +202,25 @@ fn data_is_deterministic_resumable_and_documented() {
     let scene = tmpd_geom::base_map("dense2d").unwrap();
     let cfg = tmpd_plan::DataConfig { contexts: 3, per_context: 4, ..Default::default() };
     let ctx1 = tmpd_plan::generate_context(&scene, &cfg, 5, 1);
-    std::fs::write(c.with_extension("partial.jsonl"), format!("{header}\n{}\n{{\"index\": 2, \"sta", serde_json::to_string(&ctx1).unwrap())).unwrap();
+    std::fs::write(
+        c.with_extension("partial.jsonl"),
+        format!("{header}\n{}\n{{\"index\": 2, \"sta", serde_json::to_string(&ctx1).unwrap()),
+    )
+    .unwrap();
     let out = tmpd(&["data", "--contexts", "3", "--per-context", "4", "--seed", "5", "--out", &s(&c), "--quiet"]);
-    assert!(String::from_utf8_lossy(&out.stderr).contains("resuming: 1 of 3"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("resuming: 1 of 3"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(std::fs::read(&c).unwrap() == bytes, "a resumed run gives the same bytes");
     assert!(!c.with_extension("partial.jsonl").exists(), "journal removed when done");
     // A journal from other parameters is refused, not mixed in.
     std::fs::write(c.with_extension("partial.jsonl"), "{\"journal\": \"tmpd data\", \"seed\": 99}\n").unwrap();
-    fails_with(&tmpd(&["data", "--contexts", "3", "--per-context", "4", "--seed", "5", "--out", &s(&c), "--quiet"]), "other parameters");
+    fails_with(
+        &tmpd(&["data", "--contexts", "3", "--per-context", "4", "--seed", "5", "--out", &s(&c), "--quiet"]),
+        "other parameters",
+    );
     fails_with(&tmpd(&["data", "--contexts", "0", "--out", &s(&c)]), "must be positive");
     fails_with(&tmpd(&["data", "--map", "atlantis", "--out", &s(&c)]), "unknown base map");
     // Corrupt files are clear errors.
