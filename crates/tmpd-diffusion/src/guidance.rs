@@ -1,0 +1,156 @@
+//! Guidance costs with analytic gradients, batched over samples (MPD): a collision hinge on the
+//! test scene's signed distance and a GP (constant-velocity) smoothness cost.
+
+use serde::{Deserialize, Serialize};
+use tmpd_geom::{Scene, Vec2};
+
+/// Cost weights and parameters (MPD's defaults).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CostConfig {
+    /// Weight of the collision hinge.
+    pub collision_weight: f64,
+    /// Clearance beyond the robot radius below which the hinge acts (MPD's 0.06 is 0.05 + 0.01).
+    pub collision_margin: f64,
+    /// Weight of the smoothness cost.
+    pub smoothness_weight: f64,
+    /// Time between waypoints of the GP prior.
+    pub dt: f64,
+    /// σ of the GP prior.
+    pub sigma_gp: f64,
+    /// Per-waypoint gradient norm limit (world units).
+    pub clip: f64,
+}
+
+impl Default for CostConfig {
+    fn default() -> Self {
+        Self {
+            collision_weight: 1e-2,
+            collision_margin: 0.01,
+            smoothness_weight: 1e-7,
+            dt: 5.0 / 64.0,
+            sigma_gp: 1e-2,
+            clip: 1.0,
+        }
+    }
+}
+
+/// `J_coll = Σ_i relu(margin − (sdf(q_i) − r))` over one trajectory, adding `∂J/∂q_i` to `grad`.
+pub fn collision_cost(scene: &Scene, robot_radius: f64, margin: f64, traj: &[Vec2], grad: &mut [Vec2]) -> f64 {
+    let mut j = 0.0;
+    for (q, g) in traj.iter().zip(grad.iter_mut()) {
+        let (d, n) = scene.sdf_grad(*q, robot_radius);
+        let e = margin - d;
+        if e > 0.0 {
+            j += e;
+            *g = *g - n;
+        }
+    }
+    j
+}
+
+/// The GP prior's cost on finite-difference velocities, `Σ (4/dt) σ⁻² ‖Δ²q / dt‖²` (the
+/// constant-velocity prior of GPMP with `v_i = (q_{i+1} − q_i)/dt`), adding its gradient to `grad`.
+pub fn smoothness_cost(dt: f64, sigma_gp: f64, traj: &[Vec2], grad: &mut [Vec2]) -> f64 {
+    let w = 4.0 / (dt * dt * dt * sigma_gp * sigma_gp);
+    let mut j = 0.0;
+    for i in 0..traj.len().saturating_sub(2) {
+        let a = traj[i + 2] - traj[i + 1] * 2.0 + traj[i];
+        j += w * a.norm2();
+        let g = a * (2.0 * w);
+        grad[i] = grad[i] + g;
+        grad[i + 1] = grad[i + 1] - g * 2.0;
+        grad[i + 2] = grad[i + 2] + g;
+    }
+    j
+}
+
+/// The weighted guidance gradient of one trajectory: endpoints zeroed (they are inpainted) and
+/// each waypoint's gradient clipped to `cfg.clip`. Returns the weighted cost.
+pub fn guidance_gradient(scene: &Scene, robot_radius: f64, cfg: &CostConfig, traj: &[Vec2], out: &mut [Vec2]) -> f64 {
+    let n = traj.len();
+    let mut gc = vec![Vec2::default(); n];
+    let mut gs = vec![Vec2::default(); n];
+    let jc = collision_cost(scene, robot_radius, cfg.collision_margin, traj, &mut gc);
+    let js = smoothness_cost(cfg.dt, cfg.sigma_gp, traj, &mut gs);
+    for i in 0..n {
+        let g = gc[i] * cfg.collision_weight + gs[i] * cfg.smoothness_weight;
+        let norm = g.norm();
+        out[i] = if i == 0 || i + 1 == n {
+            Vec2::default()
+        } else if norm > cfg.clip {
+            g * (cfg.clip / norm)
+        } else {
+            g
+        };
+    }
+    cfg.collision_weight * jc + cfg.smoothness_weight * js
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tmpd_geom::{Bounds, Obstacle};
+
+    fn scene() -> Scene {
+        Scene {
+            bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
+            obstacles: vec![
+                Obstacle::circle(Vec2::new(0.0, 0.0), 0.2),
+                Obstacle::rect(Vec2::new(0.5, 0.5), Vec2::new(0.1, 0.1)),
+            ],
+            name: None,
+            source: None,
+        }
+    }
+
+    fn traj() -> Vec<Vec2> {
+        (0..16).map(|i| Vec2::new(-0.8 + 0.1 * i as f64, 0.1 + 0.03 * (i as f64).sin())).collect()
+    }
+
+    /// Central finite differences of a cost against its analytic gradient.
+    fn check(cost: impl Fn(&[Vec2], &mut [Vec2]) -> f64) {
+        let t = traj();
+        let mut g = vec![Vec2::default(); t.len()];
+        cost(&t, &mut g);
+        let h = 1e-7;
+        for i in 0..t.len() {
+            for d in 0..2 {
+                let mut p = t.clone();
+                let mut m = t.clone();
+                if d == 0 {
+                    p[i].x += h;
+                    m[i].x -= h;
+                } else {
+                    p[i].y += h;
+                    m[i].y -= h;
+                }
+                let mut sink = vec![Vec2::default(); t.len()];
+                let fd = (cost(&p, &mut sink) - cost(&m, &mut sink)) / (2.0 * h);
+                let an = if d == 0 { g[i].x } else { g[i].y };
+                assert!((fd - an).abs() <= 1e-5 * (1.0 + an.abs()), "waypoint {i} dim {d}: {fd} vs {an}");
+            }
+        }
+    }
+
+    #[test]
+    fn gradients_match_finite_differences() {
+        let s = scene();
+        check(|t, g| collision_cost(&s, 0.05, 0.01, t, g));
+        check(|t, g| smoothness_cost(5.0 / 64.0, 1e-2, t, g));
+    }
+
+    #[test]
+    fn guidance_is_clipped_and_spares_the_endpoints() {
+        let s = scene();
+        let t = traj();
+        let mut g = vec![Vec2::default(); t.len()];
+        let cfg = CostConfig { clip: 0.005, ..CostConfig::default() };
+        let j = guidance_gradient(&s, 0.05, &cfg, &t, &mut g);
+        assert!(j > 0.0);
+        assert_eq!(g[0], Vec2::default());
+        assert_eq!(g[t.len() - 1], Vec2::default());
+        assert!(g.iter().all(|v| v.norm() <= 0.005 + 1e-15));
+        assert!(g.iter().any(|v| v.norm() > 0.0));
+    }
+}

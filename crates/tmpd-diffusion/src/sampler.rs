@@ -1,0 +1,172 @@
+//! Guided DDPM sampling: one loop, driven by a [`SamplerConfig`] — MPD's schedule and TMPD's
+//! "thermodynamic" one (paper Sec. IV-A) are two values of it, not two loops.
+//!
+//! Each denoising step predicts ε, forms x̂₀ (clamped to [-1, 1]) and the posterior mean μ; on guided
+//! steps μ takes `guide_steps` gradient steps on the costs of the *test* scene; then noise
+//! `noise_scale · σ_t · z` is added and the start and goal are inpainted. After the T steps,
+//! `final_steps` noise-free refinements at t = 0 follow.
+
+use crate::guidance::{CostConfig, guidance_gradient};
+use crate::{DiffusionError, NoiseSchedule, Normalizer};
+use rand::{Rng, RngExt};
+use serde::{Deserialize, Serialize};
+use tmpd_geom::{Scene, Vec2};
+
+/// The network as the sampler sees it: predicts the noise of a batch.
+pub trait Denoiser {
+    /// Waypoints per trajectory.
+    fn horizon(&self) -> usize;
+    /// ε̂ for `x` (`[batch, horizon, 2]`, row-major, normalised) at diffusion step `t`.
+    fn predict_noise(&self, x: &[f32], batch: usize, t: usize) -> Result<Vec<f32>, DiffusionError>;
+}
+
+/// A sampling schedule; `mpd()` and `tmpd()` give the two of the paper.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SamplerConfig {
+    /// Trajectories sampled together (`N_samples`).
+    pub samples: usize,
+    /// Multiplier of the posterior standard deviation (MPD 0.5; TMPD's σ_extra 0.8).
+    pub noise_scale: f64,
+    /// Guidance acts on steps `t < guide_fraction · T` (MPD: t ≤ 6; TMPD's τ_guide 0.1).
+    pub guide_fraction: f64,
+    /// Gradient steps per guided denoising step (MPD 5; TMPD's n_guide 10).
+    pub guide_steps: usize,
+    /// Noise-free refinements at t = 0 after the T steps (MPD 5; TMPD 10).
+    pub final_steps: usize,
+    /// Guidance costs.
+    pub costs: CostConfig,
+}
+
+impl SamplerConfig {
+    /// MPD's schedule (reference README, "Guided sampling").
+    pub fn mpd() -> Self {
+        Self {
+            samples: 50,
+            noise_scale: 0.5,
+            guide_fraction: 7.0 / 25.0,
+            guide_steps: 5,
+            final_steps: 5,
+            costs: CostConfig::default(),
+        }
+    }
+    /// TMPD's schedule (σ_extra = 0.8, τ_guide = 0.1, n_guide = 10, N_samples = 70).
+    pub fn tmpd() -> Self {
+        Self {
+            samples: 70,
+            noise_scale: 0.8,
+            guide_fraction: 0.1,
+            guide_steps: 10,
+            final_steps: 10,
+            costs: CostConfig::default(),
+        }
+    }
+}
+
+impl Default for SamplerConfig {
+    fn default() -> Self {
+        Self::mpd()
+    }
+}
+
+/// What to sample: a start/goal context on a test scene.
+#[derive(Clone, Copy, Debug)]
+pub struct SampleRequest<'a> {
+    /// The scene whose costs guide the samples (not the training map).
+    pub scene: &'a Scene,
+    /// Robot radius of the collision cost.
+    pub robot_radius: f64,
+    /// Start (world).
+    pub start: Vec2,
+    /// Goal (world).
+    pub goal: Vec2,
+}
+
+/// Standard normal sample (Box–Muller; deterministic for the RNG).
+fn normal(rng: &mut dyn Rng) -> f64 {
+    let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
+    let u2: f64 = rng.random_range(0.0..1.0);
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// Samples `cfg.samples` trajectories (world coordinates, `horizon` waypoints each, exactly from
+/// the start to the goal).
+pub fn sample(
+    model: &dyn Denoiser,
+    schedule: &NoiseSchedule,
+    norm: &Normalizer,
+    req: &SampleRequest,
+    cfg: &SamplerConfig,
+    rng: &mut dyn Rng,
+) -> Result<Vec<Vec<Vec2>>, DiffusionError> {
+    let (b, h) = (cfg.samples, model.horizon());
+    if b == 0 || h < 2 {
+        return Err(DiffusionError::Config("samples must be ≥ 1 and the horizon ≥ 2".into()));
+    }
+    let (s, g) = (norm.normalize(req.start), norm.normalize(req.goal));
+    let inpaint = |x: &mut [f64]| {
+        for i in 0..b {
+            x[i * h * 2..i * h * 2 + 2].copy_from_slice(&s);
+            x[(i * h + h - 1) * 2..(i * h + h) * 2].copy_from_slice(&g);
+        }
+    };
+    let mut x: Vec<f64> = (0..b * h * 2).map(|_| normal(rng)).collect();
+    inpaint(&mut x);
+    let t_max = schedule.len();
+    let guided = |t: usize| (t as f64) < cfg.guide_fraction * t_max as f64;
+    let steps = (0..t_max).rev().chain(std::iter::repeat_n(0, cfg.final_steps));
+    let scale = norm.scale();
+    let mut world = vec![Vec2::default(); h];
+    let mut grad = vec![Vec2::default(); h];
+    for (k, t) in steps.enumerate() {
+        let final_step = k >= t_max;
+        let xf: Vec<f32> = x.iter().map(|&v| v as f32).collect();
+        let eps = model.predict_noise(&xf, b, t)?;
+        if eps.len() != x.len() || eps.iter().any(|e| !e.is_finite()) {
+            return Err(DiffusionError::Model("the network returned a wrong-sized or non-finite prediction".into()));
+        }
+        let (c1, c2) = schedule.x0_coefficients(t);
+        let (m0, mt) = schedule.posterior_mean_coefficients(t);
+        let mut mu: Vec<f64> = x
+            .iter()
+            .zip(&eps)
+            .map(|(&xt, &e)| {
+                let x0 = (c1 * xt - c2 * e as f64).clamp(-1.0, 1.0);
+                if final_step { x0 } else { m0 * x0 + mt * xt }
+            })
+            .collect();
+        if guided(t) {
+            for _ in 0..cfg.guide_steps {
+                for i in 0..b {
+                    let tr = &mut mu[i * h * 2..(i + 1) * h * 2];
+                    for (j, w) in world.iter_mut().enumerate() {
+                        *w = norm.unnormalize([tr[2 * j], tr[2 * j + 1]]);
+                    }
+                    guidance_gradient(req.scene, req.robot_radius, &cfg.costs, &world, &mut grad);
+                    // μ is in model space: chain-rule the world-space gradient.
+                    for (j, gj) in grad.iter().enumerate() {
+                        tr[2 * j] -= gj.x * scale[0];
+                        tr[2 * j + 1] -= gj.y * scale[1];
+                    }
+                }
+            }
+        }
+        let sigma = if final_step { 0.0 } else { cfg.noise_scale * schedule.posterior_variance(t).sqrt() };
+        x = mu;
+        if sigma > 0.0 {
+            for v in &mut x {
+                *v += sigma * normal(rng);
+            }
+        }
+        inpaint(&mut x);
+    }
+    Ok((0..b)
+        .map(|i| {
+            let mut tr: Vec<Vec2> =
+                (0..h).map(|j| norm.unnormalize([x[(i * h + j) * 2], x[(i * h + j) * 2 + 1]])).collect();
+            tr[0] = req.start;
+            tr[h - 1] = req.goal;
+            tr
+        })
+        .collect())
+}

@@ -1,0 +1,134 @@
+//! The DDPM noise schedule: MPD's "exponential" β schedule with T = 25 and the quantities of
+//! ε-prediction sampling (posterior mean coefficients, fixed-small posterior variance).
+
+use serde::{Deserialize, Serialize};
+
+/// Largest β. The formula gives β_{T−1} = 1 exactly (so ᾱ_{T−1} = 0 and 1/√ᾱ is infinite); the
+/// reference computes it in f32, where it rounds below 1 and leaves α_{T−1} ≈ 6e-8. We clamp to the
+/// same value, so every 1/√ᾱ is finite.
+pub const MAX_BETA: f64 = 1.0 - 6e-8;
+
+/// Noise schedule parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ScheduleConfig {
+    /// Number of diffusion steps T.
+    pub steps: usize,
+    /// β_0.
+    pub beta_start: f64,
+    /// The β range: β_{T−1} = beta_start · ratio (before clamping to [`MAX_BETA`]).
+    pub ratio: f64,
+}
+
+impl Default for ScheduleConfig {
+    fn default() -> Self {
+        Self { steps: 25, beta_start: 1e-4, ratio: 1e4 }
+    }
+}
+
+/// Precomputed schedule; index `t ∈ 0..T` (t = 0 is the least noisy step).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NoiseSchedule {
+    /// β_t.
+    pub betas: Vec<f64>,
+    /// α_t = 1 − β_t.
+    pub alphas: Vec<f64>,
+    /// ᾱ_t = Π_{s ≤ t} α_s.
+    pub alpha_bars: Vec<f64>,
+}
+
+impl NoiseSchedule {
+    /// β_i = β_0 · ratio^{i/(T−1)} — MPD's `exp(ln(ratio) · x / T)` over `x = linspace(0, T, T)`,
+    /// written so that no integer division can creep in.
+    pub fn exponential(cfg: &ScheduleConfig) -> Self {
+        let t = cfg.steps.max(1);
+        let betas: Vec<f64> = (0..t)
+            .map(|i| {
+                let x = if t == 1 { 0.0 } else { i as f64 / (t - 1) as f64 };
+                (cfg.beta_start * (cfg.ratio.ln() * x).exp()).min(MAX_BETA)
+            })
+            .collect();
+        let alphas: Vec<f64> = betas.iter().map(|b| 1.0 - b).collect();
+        let alpha_bars = alphas
+            .iter()
+            .scan(1.0, |acc, a| {
+                *acc *= a;
+                Some(*acc)
+            })
+            .collect();
+        Self { betas, alphas, alpha_bars }
+    }
+
+    /// Number of steps T.
+    pub fn len(&self) -> usize {
+        self.betas.len()
+    }
+
+    /// Whether the schedule is empty.
+    pub fn is_empty(&self) -> bool {
+        self.betas.is_empty()
+    }
+
+    /// ᾱ_{t−1}, with ᾱ_{−1} = 1.
+    pub fn alpha_bar_prev(&self, t: usize) -> f64 {
+        if t == 0 { 1.0 } else { self.alpha_bars[t - 1] }
+    }
+
+    /// `(√ᾱ_t, √(1 − ᾱ_t))`: x_t = √ᾱ x_0 + √(1 − ᾱ) ε.
+    pub fn forward_coefficients(&self, t: usize) -> (f64, f64) {
+        (self.alpha_bars[t].sqrt(), (1.0 - self.alpha_bars[t]).sqrt())
+    }
+
+    /// `(1/√ᾱ_t, √(1/ᾱ_t − 1))`: x_0 = x_t / √ᾱ − √(1/ᾱ − 1) ε.
+    pub fn x0_coefficients(&self, t: usize) -> (f64, f64) {
+        let ab = self.alpha_bars[t];
+        ((1.0 / ab).sqrt(), (1.0 / ab - 1.0).sqrt())
+    }
+
+    /// Posterior mean coefficients `(c_x0, c_xt)`: μ = c_x0 x_0 + c_xt x_t.
+    pub fn posterior_mean_coefficients(&self, t: usize) -> (f64, f64) {
+        let (ab, abp, b, a) = (self.alpha_bars[t], self.alpha_bar_prev(t), self.betas[t], self.alphas[t]);
+        (b * abp.sqrt() / (1.0 - ab), (1.0 - abp) * a.sqrt() / (1.0 - ab))
+    }
+
+    /// Fixed-small posterior variance β̃_t = β_t (1 − ᾱ_{t−1}) / (1 − ᾱ_t) (0 at t = 0).
+    pub fn posterior_variance(&self, t: usize) -> f64 {
+        self.betas[t] * (1.0 - self.alpha_bar_prev(t)) / (1.0 - self.alpha_bars[t])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn matches_hand_computed_values() {
+        let s = NoiseSchedule::exponential(&ScheduleConfig::default());
+        assert_eq!(s.len(), 25);
+        assert!((s.betas[0] - 1e-4).abs() < 1e-18);
+        // β_1 = 1e-4 · 1e4^(1/24) = 1.4677992676e-4; β_23 = 1e-4 · 1e4^(23/24) = 0.681292069.
+        assert!((s.betas[1] - 1.467_799_267_622_069e-4).abs() < 1e-15);
+        assert!((s.betas[23] - 0.681_292_069_057_961).abs() < 1e-12);
+        assert_eq!(s.betas[24], MAX_BETA);
+        // Increasing, in (0, 1).
+        assert!(s.betas.windows(2).all(|w| w[1] > w[0]) && s.betas.iter().all(|&b| b > 0.0 && b < 1.0));
+        // ᾱ_23 = Π_{i<24} (1 − β_i) = 0.0565681745353756; ᾱ_24 = that · 6e-8.
+        assert!((s.alpha_bars[23] - 0.056_568_174_535_375_6).abs() < 1e-12);
+        assert!((s.alpha_bars[24] / s.alpha_bars[23] - 6e-8).abs() < 1e-15);
+        // Every 1/ᾱ is finite.
+        assert!((0..25).all(|t| s.x0_coefficients(t).0.is_finite() && s.x0_coefficients(t).1.is_finite()));
+        // x_0 round trip and posterior identities.
+        for t in 0..25 {
+            let (a, b) = s.forward_coefficients(t);
+            let (c, d) = s.x0_coefficients(t);
+            let (x0, eps) = (0.3, -1.2);
+            let xt = a * x0 + b * eps;
+            assert!((c * xt - d * eps - x0).abs() < 1e-6 * (1.0 + c), "t = {t}");
+            let (m0, mt) = s.posterior_mean_coefficients(t);
+            assert!(m0.is_finite() && mt.is_finite() && s.posterior_variance(t) >= 0.0);
+        }
+        assert_eq!(s.posterior_variance(0), 0.0);
+        let (m0, mt) = s.posterior_mean_coefficients(0);
+        assert!((m0 - 1.0).abs() < 1e-9 && mt == 0.0);
+    }
+}

@@ -1,0 +1,172 @@
+//! The sampling loop against an exact denoiser: for data made of a few fixed trajectories the
+//! optimal ε-predictor is known in closed form, so the sampler must return those trajectories
+//! (and all of them, in proportion), and guidance must push them out of obstacles.
+#![allow(clippy::unwrap_used)]
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use tmpd_diffusion::{
+    Denoiser, DiffusionError, NoiseSchedule, Normalizer, SampleRequest, SamplerConfig, ScheduleConfig, sample,
+};
+use tmpd_geom::{Bounds, Obstacle, Scene, Vec2};
+
+/// The Bayes-optimal ε̂ for data uniformly drawn from `modes` (normalised trajectories).
+struct Oracle {
+    modes: Vec<Vec<f64>>,
+    schedule: NoiseSchedule,
+    h: usize,
+}
+
+impl Denoiser for Oracle {
+    fn horizon(&self) -> usize {
+        self.h
+    }
+    fn predict_noise(&self, x: &[f32], batch: usize, t: usize) -> Result<Vec<f32>, DiffusionError> {
+        let ab = self.schedule.alpha_bars[t];
+        let n = self.h * 2;
+        let mut out = Vec::with_capacity(x.len());
+        for i in 0..batch {
+            let xi: Vec<f64> = x[i * n..(i + 1) * n].iter().map(|&v| v as f64).collect();
+            let logw: Vec<f64> = self
+                .modes
+                .iter()
+                .map(|m| -xi.iter().zip(m).map(|(a, b)| (a - ab.sqrt() * b).powi(2)).sum::<f64>() / (2.0 * (1.0 - ab)))
+                .collect();
+            let top = logw.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            let w: Vec<f64> = logw.iter().map(|l| (l - top).exp()).collect();
+            let z: f64 = w.iter().sum();
+            for k in 0..n {
+                let mean: f64 = self.modes.iter().zip(&w).map(|(m, wi)| m[k] * wi / z).sum();
+                out.push(((xi[k] - ab.sqrt() * mean) / (1.0 - ab).sqrt()) as f32);
+            }
+        }
+        Ok(out)
+    }
+}
+
+fn arc(h: usize, bulge: f64) -> Vec<Vec2> {
+    (0..h)
+        .map(|i| {
+            let s = i as f64 / (h - 1) as f64;
+            Vec2::new(-0.8 + 1.6 * s, bulge * (std::f64::consts::PI * s).sin())
+        })
+        .collect()
+}
+
+fn setup(modes: &[Vec<Vec2>]) -> (Oracle, Normalizer) {
+    let norm = Normalizer { min: [-1.0, -1.0], max: [1.0, 1.0] };
+    let h = modes[0].len();
+    let modes = modes.iter().map(|m| m.iter().flat_map(|p| norm.normalize(*p)).collect()).collect();
+    (Oracle { modes, schedule: NoiseSchedule::exponential(&ScheduleConfig::default()), h }, norm)
+}
+
+fn empty_scene() -> Scene {
+    Scene {
+        bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
+        obstacles: vec![],
+        name: None,
+        source: None,
+    }
+}
+
+fn max_dev(a: &[Vec2], b: &[Vec2]) -> f64 {
+    a.iter().zip(b).map(|(p, q)| p.dist(*q)).fold(0.0, f64::max)
+}
+
+#[test]
+fn an_exact_denoiser_reproduces_its_data_in_both_schedules() {
+    let (up, down) = (arc(64, 0.4), arc(64, -0.4));
+    let (oracle, norm) = setup(&[up.clone(), down.clone()]);
+    let scene = empty_scene();
+    let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: up[0], goal: up[63] };
+    for cfg in [SamplerConfig::mpd(), SamplerConfig::tmpd()] {
+        let cfg = SamplerConfig { guide_fraction: 0.0, ..cfg };
+        let out = sample(&oracle, &oracle.schedule, &norm, &req, &cfg, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+        assert_eq!(out.len(), cfg.samples);
+        let n_up = out.iter().filter(|s| max_dev(s, &up) < 1e-3).count();
+        let n_down = out.iter().filter(|s| max_dev(s, &down) < 1e-3).count();
+        assert_eq!(n_up + n_down, cfg.samples, "every sample is one of the data trajectories");
+        assert!(n_up >= cfg.samples / 5 && n_down >= cfg.samples / 5, "both modes appear: {n_up} / {n_down}");
+        assert!(out.iter().all(|s| s[0] == req.start && s[63] == req.goal));
+    }
+}
+
+/// The optimal ε̂ for Gaussian data N(mean, s² I): the posterior mean of x₀ follows x_t in part,
+/// as a trained network does, so guidance is not undone at the next step.
+struct Gaussian {
+    mean: Vec<f64>,
+    s: f64,
+    schedule: NoiseSchedule,
+}
+
+impl Denoiser for Gaussian {
+    fn horizon(&self) -> usize {
+        self.mean.len() / 2
+    }
+    fn predict_noise(&self, x: &[f32], _batch: usize, t: usize) -> Result<Vec<f32>, DiffusionError> {
+        let ab = self.schedule.alpha_bars[t];
+        let var = ab * self.s * self.s + 1.0 - ab;
+        Ok(x.iter()
+            .enumerate()
+            .map(|(k, &v)| {
+                let m = self.mean[k % self.mean.len()];
+                let x0 = m + ab.sqrt() * self.s * self.s / var * (v as f64 - ab.sqrt() * m);
+                ((v as f64 - ab.sqrt() * x0) / (1.0 - ab).sqrt()) as f32
+            })
+            .collect())
+    }
+}
+
+#[test]
+fn guidance_pushes_samples_out_of_unseen_obstacles() {
+    let straight = arc(64, 0.0);
+    let (oracle, norm) = setup(std::slice::from_ref(&straight));
+    let oracle = Gaussian { mean: oracle.modes[0].clone(), s: 0.1, schedule: oracle.schedule };
+    let mut scene = empty_scene();
+    scene.obstacles.push(Obstacle::circle(Vec2::new(0.0, 0.0), 0.1));
+    let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: straight[0], goal: straight[63] };
+    let clearance = |t: &[Vec2]| t.iter().map(|p| scene.sdf(*p, 0.05).0).fold(f64::INFINITY, f64::min);
+    assert!(clearance(&straight) < -0.1);
+    for cfg in [SamplerConfig::mpd(), SamplerConfig::tmpd()] {
+        let free = sample(
+            &oracle,
+            &oracle.schedule,
+            &norm,
+            &req,
+            &SamplerConfig { guide_fraction: 0.0, ..cfg.clone() },
+            &mut ChaCha8Rng::seed_from_u64(2),
+        )
+        .unwrap();
+        let guided = sample(&oracle, &oracle.schedule, &norm, &req, &cfg, &mut ChaCha8Rng::seed_from_u64(2)).unwrap();
+        let mean = |v: &[Vec<Vec2>]| v.iter().map(|t| clearance(t)).sum::<f64>() / v.len() as f64;
+        assert!(mean(&guided) > mean(&free) + 0.02, "{} vs {}", mean(&guided), mean(&free));
+        // Same seed, same samples.
+        let again = sample(&oracle, &oracle.schedule, &norm, &req, &cfg, &mut ChaCha8Rng::seed_from_u64(2)).unwrap();
+        assert_eq!(again, guided);
+    }
+}
+
+#[test]
+fn bad_predictions_and_configs_are_errors() {
+    struct Broken;
+    impl Denoiser for Broken {
+        fn horizon(&self) -> usize {
+            8
+        }
+        fn predict_noise(&self, x: &[f32], _: usize, _: usize) -> Result<Vec<f32>, DiffusionError> {
+            Ok(vec![f32::NAN; x.len()])
+        }
+    }
+    let scene = empty_scene();
+    let norm = Normalizer { min: [-1.0, -1.0], max: [1.0, 1.0] };
+    let schedule = NoiseSchedule::exponential(&ScheduleConfig::default());
+    let req =
+        SampleRequest { scene: &scene, robot_radius: 0.05, start: Vec2::new(-0.5, 0.0), goal: Vec2::new(0.5, 0.0) };
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    assert!(matches!(
+        sample(&Broken, &schedule, &norm, &req, &SamplerConfig::mpd(), &mut rng),
+        Err(DiffusionError::Model(_))
+    ));
+    let none = SamplerConfig { samples: 0, ..SamplerConfig::mpd() };
+    assert!(matches!(sample(&Broken, &schedule, &norm, &req, &none, &mut rng), Err(DiffusionError::Config(_))));
+}
