@@ -6,15 +6,20 @@
 //! - [`sample`]: the one guided sampling loop; [`SamplerConfig::mpd`] and [`SamplerConfig::tmpd`]
 //!   are its two schedules. The network plugs in through [`Denoiser`].
 //!
-//! Not here yet: the temporal U-Net and its training (next step of this crate).
+//! - [`TemporalUnet`]: MPD's temporal U-Net on candle; [`train`]: its DDPM training.
 
 mod error;
 pub mod guidance;
+pub mod model;
+mod model_file;
 mod normalize;
 mod sampler;
 mod schedule;
+pub mod train;
 
 pub use error::DiffusionError;
+pub use model::{TemporalUnet, UnetConfig};
+pub use model_file::{DiffusionModel, ModelConfig};
 pub use normalize::Normalizer;
 pub use sampler::{Denoiser, SampleRequest, SamplerConfig, sample};
 pub use schedule::{MAX_BETA, NoiseSchedule, ScheduleConfig};

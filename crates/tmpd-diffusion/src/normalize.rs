@@ -24,7 +24,7 @@ impl Normalizer {
             }
         }
         for d in 0..2 {
-            if !(max[d] > min[d]) {
+            if max[d].partial_cmp(&min[d]) != Some(std::cmp::Ordering::Greater) {
                 let c = if min[d].is_finite() { min[d] } else { 0.0 };
                 (min[d], max[d]) = (c - 1.0, c + 1.0);
             }

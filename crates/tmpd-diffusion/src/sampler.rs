@@ -83,7 +83,7 @@ pub struct SampleRequest<'a> {
 }
 
 /// Standard normal sample (Box–Muller; deterministic for the RNG).
-fn normal(rng: &mut dyn Rng) -> f64 {
+pub(crate) fn standard_normal(rng: &mut dyn Rng) -> f64 {
     let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
     let u2: f64 = rng.random_range(0.0..1.0);
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
@@ -110,7 +110,7 @@ pub fn sample(
             x[(i * h + h - 1) * 2..(i * h + h) * 2].copy_from_slice(&g);
         }
     };
-    let mut x: Vec<f64> = (0..b * h * 2).map(|_| normal(rng)).collect();
+    let mut x: Vec<f64> = (0..b * h * 2).map(|_| standard_normal(rng)).collect();
     inpaint(&mut x);
     let t_max = schedule.len();
     let guided = |t: usize| (t as f64) < cfg.guide_fraction * t_max as f64;
@@ -155,7 +155,7 @@ pub fn sample(
         x = mu;
         if sigma > 0.0 {
             for v in &mut x {
-                *v += sigma * normal(rng);
+                *v += sigma * standard_normal(rng);
             }
         }
         inpaint(&mut x);

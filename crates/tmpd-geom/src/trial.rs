@@ -67,11 +67,11 @@ pub fn sample_trial(scene: &Scene, cfg: &TrialConfig, seed: u64) -> Result<Trial
             if far_from_last
                 && points.iter().all(|q| q.dist(p) >= cfg.min_separation)
                 && scene.point_is_free(p, cfg.robot_radius)
+                && component.is_some()
+                && reach.component(scene, p) == component
             {
-                if component.is_some() && reach.component(scene, p) == component {
-                    found = Some(p);
-                    break;
-                }
+                found = Some(p);
+                break;
             }
         }
         points.push(found.ok_or(GeomError::NoSample { what: "trial waypoint", tries: cfg.tries })?);

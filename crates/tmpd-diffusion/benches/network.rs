@@ -1,0 +1,42 @@
+//! Network timing: forward at B = 50 and 70, and one training step (forward + backward) at
+//! B = 128, on the CPU with the machine's threads. `cargo bench -p tmpd-diffusion --bench network`
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use std::time::Instant;
+use tmpd_diffusion::{TemporalUnet, UnetConfig};
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() -> candle_core::Result<()> {
+    let dev = Device::Cpu;
+    let map = VarMap::new();
+    let net = TemporalUnet::new(&UnetConfig::default(), VarBuilder::from_varmap(&map, DType::F32, &dev))?;
+    for b in [50usize, 70] {
+        let x = Tensor::randn(0f32, 1.0, (b, 64, 2), &dev)?;
+        let t = Tensor::from_vec(vec![5u32; b], b, &dev)?;
+        let times: Vec<f64> = (0..12)
+            .map(|_| {
+                let t0 = Instant::now();
+                let _ = net.forward(&x, &t);
+                t0.elapsed().as_secs_f64()
+            })
+            .collect();
+        println!("forward B={b}: median {:.1} ms", median(times[2..].to_vec()) * 1e3);
+    }
+    let x = Tensor::randn(0f32, 1.0, (128, 64, 2), &dev)?;
+    let t = Tensor::from_vec((0..128u32).map(|i| i % 25).collect(), 128, &dev)?;
+    let times: Vec<f64> = (0..6)
+        .map(|_| {
+            let t0 = Instant::now();
+            let loss = net.forward(&x, &t).and_then(|y| y.sqr()?.mean_all());
+            let _ = loss.and_then(|l| l.backward());
+            t0.elapsed().as_secs_f64()
+        })
+        .collect();
+    println!("train step B=128 (forward + backward): median {:.1} ms", median(times[1..].to_vec()) * 1e3);
+    Ok(())
+}

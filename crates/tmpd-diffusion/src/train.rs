@@ -1,0 +1,418 @@
+//! DDPM training of the temporal U-Net (MPD): ε-prediction with an L2 loss, start/goal
+//! inpainting, Adam, gradient-norm clipping, an EMA of the weights, a validation split by context
+//! with early stopping, and checkpoints from which a killed run resumes exactly.
+//!
+//! Everything random is derived from the seed and the step (`derive_seed`), so a resumed run draws
+//! the same batches and noise as an uninterrupted one.
+
+use crate::{NoiseSchedule, Normalizer, ScheduleConfig, TemporalUnet, UnetConfig};
+use candle_core::{DType, Device, Result, Tensor, Var};
+use candle_nn::{VarBuilder, VarMap};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use tmpd_geom::derive_seed;
+
+/// Training parameters (MPD's where it gives them).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Optimisation steps at most.
+    pub steps: usize,
+    /// Batch size.
+    pub batch: usize,
+    /// Adam learning rate.
+    pub lr: f64,
+    /// EMA decay of the weights.
+    pub ema: f64,
+    /// Gradient-norm clip.
+    pub clip: f64,
+    /// Fraction of contexts held out for validation.
+    pub val_fraction: f64,
+    /// Steps between validations (and checkpoints).
+    pub eval_every: usize,
+    /// Validations without improvement before stopping early.
+    pub patience: usize,
+    /// Seed of initialisation, split, batches and noise.
+    pub seed: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            steps: 20_000,
+            batch: 128,
+            lr: 3e-4,
+            ema: 0.995,
+            clip: 1.0,
+            val_fraction: 0.05,
+            eval_every: 250,
+            patience: 8,
+            seed: 0,
+        }
+    }
+}
+
+/// Normalised training trajectories `[n, horizon, 2]` with their context ids.
+#[derive(Clone, Debug)]
+pub struct TrainData {
+    /// Trajectories, flattened.
+    pub x: Vec<f32>,
+    /// Waypoints per trajectory.
+    pub horizon: usize,
+    /// Context id of each trajectory.
+    pub context: Vec<i64>,
+}
+
+impl TrainData {
+    /// Number of trajectories.
+    pub fn len(&self) -> usize {
+        self.context.len()
+    }
+    /// Whether empty.
+    pub fn is_empty(&self) -> bool {
+        self.context.is_empty()
+    }
+}
+
+/// Splits trajectory indices into (train, validation) by context, deterministically for a seed.
+pub fn split_by_context(context: &[i64], val_fraction: f64, seed: u64) -> (Vec<usize>, Vec<usize>) {
+    let mut ids: Vec<i64> = context.to_vec();
+    ids.sort_unstable();
+    ids.dedup();
+    let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(seed, 0x5_7117));
+    for i in (1..ids.len()).rev() {
+        let j = rng.random_range(0..=i);
+        ids.swap(i, j);
+    }
+    let n_val = ((ids.len() as f64 * val_fraction).round() as usize).min(ids.len().saturating_sub(1));
+    let val: std::collections::HashSet<i64> = ids[..n_val].iter().copied().collect();
+    (0..context.len()).partition(|&i| !val.contains(&context[i]))
+}
+
+/// PyTorch's default initialisation, seeded: weights and biases of convolutions and linear layers
+/// ~ U(±1/√fan_in), GroupNorm scale 1 and shift 0.
+pub fn init_weights(map: &VarMap, seed: u64) -> Result<()> {
+    let data = map.data().lock().map_err(|_| candle_core::Error::Msg("var map poisoned".into()))?;
+    let mut names: Vec<&String> = data.keys().collect();
+    names.sort();
+    // Convolutions [out, in, k] and transposed ones [in, out, k] both have fan-in d1 · k (PyTorch).
+    let fan_in = |weight: &Var| -> usize {
+        let d = weight.dims();
+        match d.len() {
+            3 => d[1] * d[2],
+            2 => d[1],
+            _ => 1,
+        }
+    };
+    for (k, name) in names.iter().enumerate() {
+        let var = &data[*name];
+        // Conv1dBlock's `block.1` is its GroupNorm.
+        let is_norm = name.contains(".block.1.");
+        let values: Vec<f32> = if is_norm && name.ends_with("weight") {
+            vec![1.0; var.elem_count()]
+        } else if is_norm {
+            vec![0.0; var.elem_count()]
+        } else {
+            let wname = name.trim_end_matches("bias").to_string() + "weight";
+            let fan = data.get(&wname).map_or(1, fan_in);
+            let b = 1.0 / (fan as f64).sqrt();
+            let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(seed, k as u64));
+            (0..var.elem_count()).map(|_| rng.random_range(-b..b) as f32).collect()
+        };
+        var.set(&Tensor::from_vec(values, var.dims(), var.device())?)?;
+    }
+    Ok(())
+}
+
+/// Adam with its moments kept as named tensors (so they can be checkpointed).
+struct Adam {
+    m: HashMap<String, Tensor>,
+    v: HashMap<String, Tensor>,
+    t: usize,
+}
+
+/// One training run's state.
+pub struct Trainer {
+    /// Parameters.
+    pub cfg: TrainConfig,
+    /// Network shape.
+    pub unet: UnetConfig,
+    net: TemporalUnet,
+    vars: VarMap,
+    ema: VarMap,
+    adam: Adam,
+    schedule: NoiseSchedule,
+    data: TrainData,
+    train_idx: Vec<usize>,
+    val_idx: Vec<usize>,
+    /// Steps done.
+    pub step: usize,
+    /// Best validation loss so far and its step.
+    pub best: Option<(f32, usize)>,
+    /// Validations since the best one.
+    pub stale: usize,
+    device: Device,
+}
+
+fn named(map: &VarMap) -> Result<Vec<(String, Var)>> {
+    let data = map.data().lock().map_err(|_| candle_core::Error::Msg("var map poisoned".into()))?;
+    let mut v: Vec<(String, Var)> = data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(v)
+}
+
+impl Trainer {
+    /// A fresh run.
+    pub fn new(unet: &UnetConfig, cfg: &TrainConfig, data: TrainData) -> Result<Self> {
+        let device = Device::Cpu;
+        let vars = VarMap::new();
+        let net = TemporalUnet::new(unet, VarBuilder::from_varmap(&vars, DType::F32, &device))?;
+        init_weights(&vars, cfg.seed)?;
+        let ema = VarMap::new();
+        let _ = TemporalUnet::new(unet, VarBuilder::from_varmap(&ema, DType::F32, &device))?;
+        for ((_, e), (_, v)) in named(&ema)?.iter().zip(named(&vars)?.iter()) {
+            e.set(v.as_tensor())?;
+        }
+        let (train_idx, val_idx) = split_by_context(&data.context, cfg.val_fraction, cfg.seed);
+        let mut adam = Adam { m: HashMap::new(), v: HashMap::new(), t: 0 };
+        for (name, v) in named(&vars)? {
+            adam.m.insert(name.clone(), v.as_tensor().zeros_like()?);
+            adam.v.insert(name, v.as_tensor().zeros_like()?);
+        }
+        let schedule = NoiseSchedule::exponential(&ScheduleConfig::default());
+        Ok(Self {
+            cfg: cfg.clone(),
+            unet: unet.clone(),
+            net,
+            vars,
+            ema,
+            adam,
+            schedule,
+            data,
+            train_idx,
+            val_idx,
+            step: 0,
+            best: None,
+            stale: 0,
+            device,
+        })
+    }
+
+    /// Number of (train, validation) trajectories.
+    pub fn split_sizes(&self) -> (usize, usize) {
+        (self.train_idx.len(), self.val_idx.len())
+    }
+
+    /// The inputs of one loss evaluation: noised batch `x_t` (endpoints inpainted), steps and noise.
+    fn noised(&self, idx: &[usize], rng: &mut ChaCha8Rng) -> Result<(Tensor, Tensor, Tensor)> {
+        let (h, n) = (self.data.horizon, idx.len());
+        let t_max = self.schedule.len();
+        let mut xt = Vec::with_capacity(n * h * 2);
+        let mut eps = Vec::with_capacity(n * h * 2);
+        let mut ts = Vec::with_capacity(n);
+        for &i in idx {
+            let t = rng.random_range(0..t_max);
+            let (a, b) = self.schedule.forward_coefficients(t);
+            ts.push(t as u32);
+            let x0 = &self.data.x[i * h * 2..(i + 1) * h * 2];
+            for (k, &v) in x0.iter().enumerate() {
+                let e = crate::sampler::standard_normal(rng as &mut dyn rand::Rng);
+                let endpoint = k < 2 || k >= 2 * (h - 1);
+                // Inpainting: the start and goal are given clean.
+                xt.push(if endpoint { v } else { (a * v as f64 + b * e) as f32 });
+                eps.push(e as f32);
+            }
+        }
+        Ok((
+            Tensor::from_vec(xt, (n, h, 2), &self.device)?,
+            Tensor::from_vec(ts, n, &self.device)?,
+            Tensor::from_vec(eps, (n, h, 2), &self.device)?,
+        ))
+    }
+
+    /// Mean squared error of ε̂ on the interior waypoints (the endpoints are inpainted, not predicted).
+    fn loss(&self, net: &TemporalUnet, x: &Tensor, t: &Tensor, eps: &Tensor) -> Result<Tensor> {
+        let h = self.data.horizon;
+        let pred = net.forward(x, t)?;
+        let d = (pred - eps)?.narrow(1, 1, h - 2)?;
+        d.sqr()?.mean_all()
+    }
+
+    /// The batch of step `step`: epochs are seeded permutations of the training split.
+    fn batch(&self, step: usize) -> Vec<usize> {
+        let n = self.train_idx.len();
+        let per_epoch = (n / self.cfg.batch).max(1);
+        let (epoch, k) = (step / per_epoch, step % per_epoch);
+        let mut perm = self.train_idx.clone();
+        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(self.cfg.seed ^ 0xE90C, epoch as u64));
+        for i in (1..perm.len()).rev() {
+            let j = rng.random_range(0..=i);
+            perm.swap(i, j);
+        }
+        perm.into_iter().cycle().skip(k * self.cfg.batch).take(self.cfg.batch.min(n.max(1))).collect()
+    }
+
+    /// One optimisation step; returns the training loss.
+    pub fn train_step(&mut self) -> Result<f32> {
+        let idx = self.batch(self.step);
+        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(self.cfg.seed ^ 0x7EA1, self.step as u64));
+        let (x, t, eps) = self.noised(&idx, &mut rng)?;
+        let loss = self.loss(&self.net, &x, &t, &eps)?;
+        let grads = loss.backward()?;
+        let vars = named(&self.vars)?;
+        let mut sq = 0f64;
+        for (_, v) in &vars {
+            if let Some(g) = grads.get(v) {
+                sq += g.sqr()?.sum_all()?.to_scalar::<f32>()? as f64;
+            }
+        }
+        let scale = if sq.sqrt() > self.cfg.clip { self.cfg.clip / sq.sqrt() } else { 1.0 };
+        self.adam.t += 1;
+        let (b1, b2, e) = (0.9f64, 0.999f64, 1e-8f64);
+        let (c1, c2) = (1.0 - b1.powi(self.adam.t as i32), 1.0 - b2.powi(self.adam.t as i32));
+        for (name, v) in &vars {
+            let Some(g) = grads.get(v) else { continue };
+            let g = (g * scale)?;
+            let m = ((&self.adam.m[name] * b1)? + (&g * (1.0 - b1))?)?;
+            let s = ((&self.adam.v[name] * b2)? + (g.sqr()? * (1.0 - b2))?)?;
+            let update = ((&m / c1)? / ((&s / c2)?.sqrt()? + e)?)?;
+            v.set(&(v.as_tensor() - (update * self.cfg.lr)?)?)?;
+            self.adam.m.insert(name.clone(), m);
+            self.adam.v.insert(name.clone(), s);
+        }
+        for ((_, ev), (_, v)) in named(&self.ema)?.iter().zip(vars.iter()) {
+            ev.set(&((ev.as_tensor() * self.cfg.ema)? + (v.as_tensor() * (1.0 - self.cfg.ema))?)?)?;
+        }
+        self.step += 1;
+        loss.to_scalar::<f32>()
+    }
+
+    /// Validation loss of the EMA weights, with fixed noise (comparable across calls).
+    pub fn validate(&self) -> Result<f32> {
+        let ema_net = TemporalUnet::new(&self.unet, VarBuilder::from_varmap(&self.ema, DType::F32, &self.device))?;
+        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(self.cfg.seed ^ 0x7A11D, 0));
+        let (mut total, mut count) = (0f64, 0usize);
+        for chunk in self.val_idx.chunks(self.cfg.batch.max(1)) {
+            let (x, t, eps) = self.noised(chunk, &mut rng)?;
+            total += self.loss(&ema_net, &x, &t, &eps)?.to_scalar::<f32>()? as f64 * chunk.len() as f64;
+            count += chunk.len();
+        }
+        Ok(if count == 0 { f32::NAN } else { (total / count as f64) as f32 })
+    }
+
+    /// Records a validation result; returns whether it is the best so far.
+    pub fn record_validation(&mut self, val: f32) -> bool {
+        let better = self.best.is_none_or(|(b, _)| val < b);
+        if better {
+            self.best = Some((val, self.step));
+            self.stale = 0;
+        } else {
+            self.stale += 1;
+        }
+        better
+    }
+
+    /// Whether early stopping says stop.
+    pub fn should_stop(&self) -> bool {
+        self.step >= self.cfg.steps || self.stale >= self.cfg.patience
+    }
+
+    /// The EMA weights as safetensors bytes (the model file).
+    pub fn ema_safetensors(&self) -> Result<Vec<u8>> {
+        tensors_bytes(named(&self.ema)?.into_iter().map(|(n, v)| (n, v.as_tensor().clone())).collect())
+    }
+
+    /// Everything needed to resume: weights, EMA, Adam moments.
+    pub fn checkpoint_safetensors(&self) -> Result<Vec<u8>> {
+        let mut all = Vec::new();
+        for (n, v) in named(&self.vars)? {
+            all.push((format!("param.{n}"), v.as_tensor().clone()));
+        }
+        for (n, v) in named(&self.ema)? {
+            all.push((format!("ema.{n}"), v.as_tensor().clone()));
+        }
+        for (n, t) in &self.adam.m {
+            all.push((format!("adam_m.{n}"), t.clone()));
+        }
+        for (n, t) in &self.adam.v {
+            all.push((format!("adam_v.{n}"), t.clone()));
+        }
+        tensors_bytes(all)
+    }
+
+    /// Restores a checkpoint written by [`Trainer::checkpoint_safetensors`] at `step`.
+    pub fn restore(&mut self, bytes: &[u8], state: &TrainState) -> Result<()> {
+        let tensors = candle_core::safetensors::load_buffer(bytes, &self.device)?;
+        let get = |k: &str| {
+            tensors.get(k).cloned().ok_or_else(|| candle_core::Error::Msg(format!("checkpoint lacks tensor {k}")))
+        };
+        for (n, v) in named(&self.vars)? {
+            v.set(&get(&format!("param.{n}"))?)?;
+        }
+        for (n, v) in named(&self.ema)? {
+            v.set(&get(&format!("ema.{n}"))?)?;
+        }
+        let names: Vec<String> = self.adam.m.keys().cloned().collect();
+        for n in names {
+            self.adam.m.insert(n.clone(), get(&format!("adam_m.{n}"))?);
+            self.adam.v.insert(n.clone(), get(&format!("adam_v.{n}"))?);
+        }
+        self.adam.t = state.step;
+        self.step = state.step;
+        self.best = state.best;
+        self.stale = state.stale;
+        Ok(())
+    }
+
+    /// The scalar state that goes with a checkpoint.
+    pub fn state(&self) -> TrainState {
+        TrainState { step: self.step, best: self.best, stale: self.stale }
+    }
+}
+
+/// The scalar part of a checkpoint.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainState {
+    /// Steps done.
+    pub step: usize,
+    /// Best validation loss and its step.
+    pub best: Option<(f32, usize)>,
+    /// Validations since the best.
+    pub stale: usize,
+}
+
+/// Tensors as safetensors bytes (f32, sorted by name, no metadata: reproducible).
+fn tensors_bytes(mut tensors: Vec<(String, Tensor)>) -> Result<Vec<u8>> {
+    tensors.sort_by(|a, b| a.0.cmp(&b.0));
+    let bytes: Vec<(String, Vec<usize>, Vec<u8>)> = tensors
+        .iter()
+        .map(|(n, t)| {
+            let v = t.flatten_all()?.to_dtype(DType::F32)?.to_vec1::<f32>()?;
+            Ok((n.clone(), t.dims().to_vec(), v.iter().flat_map(|x| x.to_le_bytes()).collect()))
+        })
+        .collect::<Result<_>>()?;
+    let views = bytes
+        .iter()
+        .map(|(n, shape, b)| {
+            safetensors::tensor::TensorView::new(safetensors::Dtype::F32, shape.clone(), b).map(|v| (n.clone(), v))
+        })
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map_err(candle_core::Error::wrap)?;
+    safetensors::serialize(views, None).map_err(candle_core::Error::wrap)
+}
+
+/// Normalised training data from an expert dataset; the normaliser is fitted on all its points.
+pub fn prepare(dataset: &tmpd_plan::Dataset) -> (TrainData, Normalizer) {
+    let norm = Normalizer::fit(dataset.points.iter().copied());
+    let x = dataset
+        .points
+        .iter()
+        .flat_map(|p| {
+            let q = norm.normalize(tmpd_geom::Vec2::new(p[0] as f64, p[1] as f64));
+            [q[0] as f32, q[1] as f32]
+        })
+        .collect();
+    (TrainData { x, horizon: dataset.horizon, context: dataset.context.clone() }, norm)
+}

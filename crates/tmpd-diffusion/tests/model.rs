@@ -1,0 +1,37 @@
+//! The network: shapes, parameter count, and the upsampling layer against candle's own
+//! transposed convolution.
+#![allow(clippy::unwrap_used)]
+
+use candle_core::{DType, Device, Module, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use tmpd_diffusion::{TemporalUnet, UnetConfig};
+
+#[test]
+fn shapes_and_parameter_count() {
+    let map = VarMap::new();
+    let vb = VarBuilder::from_varmap(&map, DType::F32, &Device::Cpu);
+    let net = TemporalUnet::new(&UnetConfig::default(), vb).unwrap();
+    let params: usize = map.all_vars().iter().map(|v| v.elem_count()).sum();
+    assert_eq!(params, 996_674, "the reference network's size");
+    let x = Tensor::randn(0f32, 1.0, (3, 64, 2), &Device::Cpu).unwrap();
+    let t = Tensor::new(&[0u32, 7, 24], &Device::Cpu).unwrap();
+    let y = net.forward(&x, &t).unwrap();
+    assert_eq!(y.dims(), &[3, 64, 2]);
+}
+
+#[test]
+fn upsampling_equals_candles_transposed_convolution() {
+    let map = VarMap::new();
+    let vb = VarBuilder::from_varmap(&map, DType::F32, &Device::Cpu);
+    let up = tmpd_diffusion::model::Upsample1d::new(6, vb.pp("u")).unwrap();
+    let x = Tensor::randn(0f32, 1.0, (2, 6, 16), &Device::Cpu).unwrap();
+    let ours = up.forward(&x).unwrap();
+    let vars = map.data().lock().unwrap();
+    let w = vars.get("u.conv.weight").unwrap().as_tensor().clone();
+    let b = vars.get("u.conv.bias").unwrap().as_tensor().clone();
+    let reference =
+        x.conv_transpose1d(&w, 1, 0, 2, 1, 1).unwrap().broadcast_add(&b.reshape((1, 6, 1)).unwrap()).unwrap();
+    assert_eq!(ours.dims(), &[2, 6, 32]);
+    let diff = (ours - reference).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+    assert!(diff < 1e-5, "{diff}");
+}
