@@ -6,12 +6,14 @@
 //! - [`sample`]: the one guided sampling loop; [`SamplerConfig::mpd`] and [`SamplerConfig::tmpd`]
 //!   are its two schedules. The network plugs in through [`Denoiser`].
 //!
-//! - [`TemporalUnet`]: MPD's temporal U-Net on candle; [`train`]: its DDPM training.
+//! - [`TemporalUnet`]: MPD's temporal U-Net on candle; [`train`]: its DDPM training;
+//!   [`DiffusionModel`]: a trained model from disk; [`MpdPlanner`]: MPD as a `Planner`.
 
 mod error;
 pub mod guidance;
 pub mod model;
 mod model_file;
+mod mpd;
 mod normalize;
 mod sampler;
 mod schedule;
@@ -20,6 +22,7 @@ pub mod train;
 pub use error::DiffusionError;
 pub use model::{TemporalUnet, UnetConfig};
 pub use model_file::{DiffusionModel, ModelConfig};
+pub use mpd::{MpdPlanner, smoothness};
 pub use normalize::Normalizer;
 pub use sampler::{Denoiser, SampleRequest, SamplerConfig, sample};
 pub use schedule::{MAX_BETA, NoiseSchedule, ScheduleConfig};

@@ -86,7 +86,9 @@ pub fn split_by_context(context: &[i64], val_fraction: f64, seed: u64) -> (Vec<u
         let j = rng.random_range(0..=i);
         ids.swap(i, j);
     }
-    let n_val = ((ids.len() as f64 * val_fraction).round() as usize).min(ids.len().saturating_sub(1));
+    // At least one context when there are two or more, so validation always has data.
+    let wanted = ((ids.len() as f64 * val_fraction).round() as usize).max(usize::from(val_fraction > 0.0));
+    let n_val = wanted.min(ids.len().saturating_sub(1));
     let val: std::collections::HashSet<i64> = ids[..n_val].iter().copied().collect();
     (0..context.len()).partition(|&i| !val.contains(&context[i]))
 }
@@ -274,9 +276,10 @@ impl Trainer {
         let (c1, c2) = (1.0 - b1.powi(self.adam.t as i32), 1.0 - b2.powi(self.adam.t as i32));
         for (name, v) in &vars {
             let Some(g) = grads.get(v) else { continue };
-            let g = (g * scale)?;
-            let m = ((&self.adam.m[name] * b1)? + (&g * (1.0 - b1))?)?;
-            let s = ((&self.adam.v[name] * b2)? + (g.sqr()? * (1.0 - b2))?)?;
+            // Detached: a kept tensor must not hold on to this step's graph.
+            let g = (g.detach() * scale)?;
+            let m = ((&self.adam.m[name] * b1)? + (&g * (1.0 - b1))?)?.detach();
+            let s = ((&self.adam.v[name] * b2)? + (g.sqr()? * (1.0 - b2))?)?.detach();
             let update = ((&m / c1)? / ((&s / c2)?.sqrt()? + e)?)?;
             v.set(&(v.as_tensor() - (update * self.cfg.lr)?)?)?;
             self.adam.m.insert(name.clone(), m);
@@ -304,7 +307,7 @@ impl Trainer {
 
     /// Records a validation result; returns whether it is the best so far.
     pub fn record_validation(&mut self, val: f32) -> bool {
-        let better = self.best.is_none_or(|(b, _)| val < b);
+        let better = val.is_finite() && self.best.is_none_or(|(b, _)| val < b);
         if better {
             self.best = Some((val, self.step));
             self.stale = 0;

@@ -29,6 +29,8 @@ enum Command {
     Scene(commands::scene::Args),
     /// Winding numbers, taut tether and tangle test of a path.
     Topo(commands::topo::Args),
+    /// Train the diffusion model on an expert dataset.
+    Train(commands::train::Args),
     /// Draw a scene, paths and their taut tethers to SVG or PNG.
     Render(commands::render::Args),
 }
@@ -40,6 +42,7 @@ fn main() -> ExitCode {
         Command::Demo(a) => commands::demo::run(a),
         Command::Scene(a) => commands::scene::run(a),
         Command::Topo(a) => commands::topo::run(a),
+        Command::Train(a) => commands::train::run(a),
         Command::Plan(a) => commands::plan::run(a),
         Command::Render(a) => commands::render::run(a),
     };

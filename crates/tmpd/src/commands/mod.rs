@@ -6,3 +6,4 @@ pub mod plan;
 pub mod render;
 pub mod scene;
 pub mod topo;
+pub mod train;
