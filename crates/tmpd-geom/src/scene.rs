@@ -219,32 +219,6 @@ impl Scene {
         best
     }
 
-    /// The largest `t ∈ [0, 1]` such that the motion `a → a + t (b − a)` of a robot of radius
-    /// `radius` stays clear of obstacles and inside the bounds (exact ray casts; 0 if `a` itself is
-    /// not free). The clear prefix touches the first obstacle it meets.
-    pub fn segment_free_fraction(&self, a: Vec2, b: Vec2, radius: f64) -> f64 {
-        if !self.point_is_free(a, radius) {
-            return 0.0;
-        }
-        let d = b - a;
-        let (lo, hi) = (self.bounds.min, self.bounds.max);
-        let mut t: f64 = 1.0;
-        // Leave the bounds shrunk by the radius.
-        for (p, dp, l, h) in [(a.x, d.x, lo.x + radius, hi.x - radius), (a.y, d.y, lo.y + radius, hi.y - radius)] {
-            if dp > 0.0 {
-                t = t.min((h - p) / dp);
-            } else if dp < 0.0 {
-                t = t.min((l - p) / dp);
-            }
-        }
-        for o in &self.obstacles {
-            if let Some(e) = o.shape.segment_entry(a, b, radius) {
-                t = t.min(e);
-            }
-        }
-        t.max(0.0)
-    }
-
     /// Whether a robot of radius `radius` at `p` is inside the bounds and clear of every obstacle.
     pub fn point_is_free(&self, p: Vec2, radius: f64) -> bool {
         self.bounds.contains(p, radius) && self.sdf(p, radius).0 >= 0.0

@@ -46,22 +46,26 @@ fn plan_prints_the_contract_json_for_every_planner() {
         let t = std::f64::consts::TAU * 0.8;
         format!("{},{}", 0.5 * t.cos(), 0.5 * t.sin())
     };
-    for planner in ["rrt-connect", "topo-rrt", "topo-astar"] {
-        let out = tmpd(&[
+    let (sc, te) = (s(&scene), s(&tether));
+    let run = |planner: &str| {
+        tmpd(&[
             "plan",
             "--planner",
             planner,
             "--scene",
-            &s(&scene),
+            &sc,
             "--start",
             &end,
             "--goal",
             "0.5,0.05",
             "--tether",
-            &s(&tether),
+            &te,
             "--seed",
             "3",
-        ]);
+        ])
+    };
+    for planner in ["rrt-connect", "topo-rrt", "topo-astar"] {
+        let out = run(planner);
         assert!(out.status.success(), "{planner}: {}", String::from_utf8_lossy(&out.stderr));
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         assert_eq!(v["planner"], planner);
@@ -74,21 +78,7 @@ fn plan_prints_the_contract_json_for_every_planner() {
         if planner != "rrt-connect" {
             assert_eq!(v["tangle_free"], true, "{planner}: {w}");
         }
-        let again = tmpd(&[
-            "plan",
-            "--planner",
-            planner,
-            "--scene",
-            &s(&scene),
-            "--start",
-            &end,
-            "--goal",
-            "0.5,0.05",
-            "--tether",
-            &s(&tether),
-            "--seed",
-            "3",
-        ]);
+        let again = run(planner);
         let v2: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
         assert_eq!(v["path"], v2["path"], "{planner} is deterministic for a seed");
     }
