@@ -90,22 +90,15 @@ fn plan_rejects_bad_queries() {
     let scene = d.join("s.json");
     std::fs::write(&scene, SCENE).unwrap();
     let sc = s(&scene);
-    fails_with(
-        &tmpd(&["plan", "--planner", "rrt-connect", "--scene", &sc, "--start", "0,0", "--goal", "0.5,0.5"]),
-        "the start (0, 0) is in collision",
-    );
-    fails_with(
-        &tmpd(&["plan", "--planner", "topo-astar", "--scene", &sc, "--start", "-0.5,-0.5", "--goal", "3,0"]),
-        "the goal (3, 0)",
-    );
-    fails_with(
-        &tmpd(&["plan", "--planner", "rrt-connect", "--scene", &sc, "--start", "-0.5,nan", "--goal", "0.5,0.5"]),
-        "expected two finite numbers",
-    );
-    fails_with(
-        &tmpd(&["plan", "--planner", "rrt-connect", "--scene", &sc, "--start", "-0.5", "--goal", "0.5,0.5"]),
-        "expected two finite numbers",
-    );
+    let cases = [
+        ("rrt-connect", "0,0", "0.5,0.5", "the start (0, 0) is in collision"),
+        ("topo-astar", "-0.5,-0.5", "3,0", "the goal (3, 0)"),
+        ("rrt-connect", "-0.5,nan", "0.5,0.5", "expected two finite numbers"),
+        ("rrt-connect", "-0.5", "0.5,0.5", "expected two finite numbers"),
+    ];
+    for (planner, start, goal, needle) in cases {
+        fails_with(&tmpd(&["plan", "--planner", planner, "--scene", &sc, "--start", start, "--goal", goal]), needle);
+    }
     let tether = d.join("t.json");
     std::fs::write(&tether, r#"{"points": [[-0.5, -0.5], [-0.4, -0.5]]}"#).unwrap();
     fails_with(
