@@ -19,7 +19,7 @@ fn pt() -> impl Strategy<Value = Vec2> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 512, failure_persistence: None, rng_seed: proptest::test_runner::RngSeed::Fixed(0), ..ProptestConfig::default() })]
 
     #[test]
     fn gradient_matches_finite_differences(s in shape(), p in pt(), inflate in 0.0f64..0.1) {

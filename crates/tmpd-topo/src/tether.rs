@@ -166,10 +166,7 @@ impl TetherState {
         let space = &*self.space;
         let mut ids = Vec::new();
         self.funnel.path_to(self.end(), &|v| space.vertex(v), &mut ids);
-        out.clear();
-        out.push(self.anchor());
-        out.extend(ids[1..].iter().map(|&v| space.vertex_out(v)));
-        out.push(self.end());
+        space.draw_tether(self.anchor(), &ids[1..], self.end(), out);
     }
 
     /// Length of the taut tether.

@@ -4,12 +4,22 @@
 mod common;
 
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 use std::sync::Arc;
 use tmpd_geom::{Vec2, polyline_length};
 use tmpd_topo::{FreeSpace, PATH_TOLERANCE, TetherState, winding_number, winding_number_atan2, winding_vector};
 
+/// `cases` cases from a fixed seed, so CI is reproducible; `PROPTEST_CASES` and
+/// `PROPTEST_RNG_SEED` override them for deeper searches.
 fn cfg(cases: u32) -> ProptestConfig {
-    ProptestConfig { cases, failure_persistence: None, ..ProptestConfig::default() }
+    let env = ProptestConfig::default();
+    let set = |var| std::env::var_os(var).is_some();
+    ProptestConfig {
+        cases: if set("PROPTEST_CASES") { env.cases } else { cases },
+        rng_seed: if set("PROPTEST_RNG_SEED") { env.rng_seed } else { RngSeed::Fixed(0) },
+        failure_persistence: None,
+        ..env
+    }
 }
 
 /// Interior vertices where the polyline turns: `(prev, bend, next)`.
