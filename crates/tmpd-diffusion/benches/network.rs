@@ -11,6 +11,10 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+fn min(v: &[f64]) -> f64 {
+    v.iter().copied().fold(f64::INFINITY, f64::min)
+}
+
 fn main() -> candle_core::Result<()> {
     let dev = Device::Cpu;
     let map = VarMap::new();
@@ -18,18 +22,19 @@ fn main() -> candle_core::Result<()> {
     for b in [50usize, 70] {
         let x = Tensor::randn(0f32, 1.0, (b, 64, 2), &dev)?;
         let t = Tensor::from_vec(vec![5u32; b], b, &dev)?;
-        let times: Vec<f64> = (0..12)
+        let times: Vec<f64> = (0..32)
             .map(|_| {
                 let t0 = Instant::now();
                 let _ = net.forward(&x, &t);
                 t0.elapsed().as_secs_f64()
             })
             .collect();
-        println!("forward B={b}: median {:.1} ms", median(times[2..].to_vec()) * 1e3);
+        let t = &times[2..];
+        println!("forward B={b}: median {:.1} ms, min {:.1} ms", median(t.to_vec()) * 1e3, min(t) * 1e3);
     }
     let x = Tensor::randn(0f32, 1.0, (128, 64, 2), &dev)?;
     let t = Tensor::from_vec((0..128u32).map(|i| i % 25).collect(), 128, &dev)?;
-    let times: Vec<f64> = (0..6)
+    let times: Vec<f64> = (0..12)
         .map(|_| {
             let t0 = Instant::now();
             let loss = net.forward(&x, &t).and_then(|y| y.sqr()?.mean_all());
@@ -37,6 +42,11 @@ fn main() -> candle_core::Result<()> {
             t0.elapsed().as_secs_f64()
         })
         .collect();
-    println!("train step B=128 (forward + backward): median {:.1} ms", median(times[1..].to_vec()) * 1e3);
+    let t = &times[1..];
+    println!(
+        "train step B=128 (forward + backward): median {:.1} ms, min {:.1} ms",
+        median(t.to_vec()) * 1e3,
+        min(t) * 1e3
+    );
     Ok(())
 }

@@ -8,9 +8,11 @@
 //!
 //! - [`TemporalUnet`]: MPD's temporal U-Net on candle; [`train`]: its DDPM training;
 //!   [`DiffusionModel`]: a trained model from disk; [`MpdPlanner`]: MPD as a `Planner`.
+//! - [`kernels`]: the fast CPU convolution and GroupNorm + Mish behind the network.
 
 mod error;
 pub mod guidance;
+pub mod kernels;
 pub mod model;
 mod model_file;
 mod mpd;

@@ -24,8 +24,9 @@ fn upsampling_equals_candles_transposed_convolution() {
     let map = VarMap::new();
     let vb = VarBuilder::from_varmap(&map, DType::F32, &Device::Cpu);
     let up = tmpd_diffusion::model::Upsample1d::new(6, vb.pp("u")).unwrap();
+    // The network is channel-major inside: [C, B, L].
     let x = Tensor::randn(0f32, 1.0, (2, 6, 16), &Device::Cpu).unwrap();
-    let ours = up.forward(&x).unwrap();
+    let ours = up.forward(&x.transpose(0, 1).unwrap()).unwrap().transpose(0, 1).unwrap();
     let vars = map.data().lock().unwrap();
     let w = vars.get("u.conv.weight").unwrap().as_tensor().clone();
     let b = vars.get("u.conv.bias").unwrap().as_tensor().clone();

@@ -1,7 +1,8 @@
 //! The building blocks of the temporal U-Net (Janner et al.'s diffuser, as used by MPD).
 
+use crate::kernels::{self, ConvGeom};
 use candle_core::{D, Module, Result, Tensor};
-use candle_nn::{Conv1d, Conv1dConfig, GroupNorm, Linear, VarBuilder};
+use candle_nn::{Conv1d, Conv1dConfig, Linear, VarBuilder};
 
 /// Mish, `x · tanh(softplus(x))`, with a softplus that cannot overflow.
 pub fn mish(x: &Tensor) -> Result<Tensor> {
@@ -19,11 +20,23 @@ pub fn sinusoidal_embedding(t: &Tensor, dim: usize) -> Result<Tensor> {
     Tensor::cat(&[args.sin()?, args.cos()?], D::Minus1)
 }
 
+/// A candle `Conv1d` layer (its weights and initialisation) run through [`kernels::conv1d`].
+pub fn conv(layer: &Conv1d, x: &Tensor) -> Result<Tensor> {
+    let cfg = layer.config();
+    let w = layer.weight();
+    match layer.bias() {
+        Some(b) => kernels::conv1d(x, w, b, ConvGeom::new(cfg.stride, cfg.padding)),
+        None => candle_core::bail!("conv1d without bias"),
+    }
+}
+
 /// Conv1d → GroupNorm → Mish.
 #[derive(Clone, Debug)]
 pub struct Conv1dBlock {
     conv: Conv1d,
-    norm: GroupNorm,
+    gamma: Tensor,
+    beta: Tensor,
+    groups: usize,
 }
 
 impl Conv1dBlock {
@@ -31,14 +44,15 @@ impl Conv1dBlock {
     pub fn new(inp: usize, out: usize, kernel: usize, groups: usize, vb: VarBuilder) -> Result<Self> {
         let cfg = Conv1dConfig { padding: kernel / 2, ..Default::default() };
         let conv = candle_nn::conv1d(inp, out, kernel, cfg, vb.pp("block.0"))?;
-        let norm = candle_nn::group_norm(groups, out, 1e-5, vb.pp("block.1"))?;
-        Ok(Self { conv, norm })
+        let gamma = vb.pp("block.1").get_with_hints(out, "weight", candle_nn::Init::Const(1.0))?;
+        let beta = vb.pp("block.1").get_with_hints(out, "bias", candle_nn::Init::Const(0.0))?;
+        Ok(Self { conv, gamma, beta, groups })
     }
 }
 
 impl Module for Conv1dBlock {
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        mish(&self.norm.forward(&self.conv.forward(x)?)?)
+        kernels::group_norm_mish(&conv(&self.conv, x)?, &self.gamma, &self.beta, self.groups, 1e-5)
     }
 }
 
@@ -66,13 +80,13 @@ impl ResidualTemporalBlock {
         Ok(Self { blocks, time_mlp, residual })
     }
 
-    /// `x`: `[B, C, L]`, `t`: `[B, embed]`.
+    /// `x`: `[C, B, L]` (channel-major, see `kernels`), `t`: `[B, embed]`.
     pub fn forward(&self, x: &Tensor, t: &Tensor) -> Result<Tensor> {
-        let temb = self.time_mlp.forward(&mish(t)?)?.unsqueeze(2)?;
+        let temb = self.time_mlp.forward(&mish(t)?)?.t()?.unsqueeze(2)?;
         let h = self.blocks[0].forward(x)?.broadcast_add(&temb)?;
         let h = self.blocks[1].forward(&h)?;
         match &self.residual {
-            Some(r) => h + r.forward(x)?,
+            Some(r) => h + conv(r, x)?,
             None => h + x,
         }
     }
@@ -101,12 +115,9 @@ impl Upsample1d {
 
 impl Module for Upsample1d {
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let (b, c, l) = x.dims3()?;
-        // x[.., i] lands at 2i; zeros between: [B, C, L, 2] → [B, C, 2L] → drop the trailing zero.
-        let stuffed = Tensor::stack(&[x, &x.zeros_like()?], 3)?.reshape((b, c, 2 * l))?.narrow(2, 0, 2 * l - 1)?;
+        // Transposed conv (k 4, stride 2, padding 1) = conv of the zero-stuffed input, padding 4 − 1 − 1.
         let w = self.weight.transpose(0, 1)?.contiguous()?.flip(&[2])?.contiguous()?;
-        let y = stuffed.conv1d(&w, 2, 1, 1, 1)?;
-        y.broadcast_add(&self.bias.reshape((1, c, 1))?)
+        kernels::conv1d(x, &w, &self.bias, ConvGeom { stride: 1, padding: 2, in_dilation: 2 })
     }
 }
 

@@ -5,7 +5,7 @@
 
 mod blocks;
 
-pub use blocks::{Conv1dBlock, ResidualTemporalBlock, Upsample1d, mish, sinusoidal_embedding};
+pub use blocks::{Conv1dBlock, ResidualTemporalBlock, Upsample1d, conv, mish, sinusoidal_embedding};
 
 use candle_core::{Module, Result, Tensor};
 use candle_nn::{Conv1d, Linear, VarBuilder};
@@ -115,7 +115,8 @@ impl TemporalUnet {
 
     /// ε̂ for `x` `[B, H, d]` at steps `t` `[B]` (u32 or f32); returns `[B, H, d]`.
     pub fn forward(&self, x: &Tensor, t: &Tensor) -> Result<Tensor> {
-        let mut x = x.transpose(1, 2)?.contiguous()?;
+        // Channel-major [d, B, H] inside (see `kernels`).
+        let mut x = x.permute((2, 0, 1))?.contiguous()?;
         let temb = sinusoidal_embedding(t, self.cfg.time_dim)?;
         let temb = self.time_mlp[1].forward(&mish(&self.time_mlp[0].forward(&temb)?)?)?;
         let mut skips = Vec::new();
@@ -124,21 +125,21 @@ impl TemporalUnet {
             x = level.res[1].forward(&x, &temb)?;
             skips.push(x.clone());
             if let Some(d) = &level.down {
-                x = d.forward(&x)?;
+                x = conv(d, &x)?;
             }
         }
         x = self.mid[0].forward(&x, &temb)?;
         x = self.mid[1].forward(&x, &temb)?;
         for level in &self.ups {
             let skip = skips.pop().ok_or_else(|| candle_core::Error::Msg("U-Net skip missing".into()))?;
-            x = Tensor::cat(&[&x, &skip], 1)?;
+            x = Tensor::cat(&[&x, &skip], 0)?;
             x = level.res[0].forward(&x, &temb)?;
             x = level.res[1].forward(&x, &temb)?;
             if let Some(u) = &level.up {
                 x = u.forward(&x)?;
             }
         }
-        let y = self.final_conv.forward(&self.final_block.forward(&x)?)?;
-        y.transpose(1, 2)?.contiguous()
+        let y = conv(&self.final_conv, &self.final_block.forward(&x)?)?;
+        y.permute((1, 2, 0))?.contiguous()
     }
 }
