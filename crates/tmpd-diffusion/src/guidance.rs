@@ -12,7 +12,10 @@ pub struct CostConfig {
     pub collision_weight: f64,
     /// Clearance beyond the robot radius below which the hinge acts (MPD's 0.06 is 0.05 + 0.01).
     pub collision_margin: f64,
-    /// Weight of the smoothness cost.
+    /// Weight of the smoothness cost. Not MPD's 1e-7: MPD's GP cost acts on position-velocity
+    /// states, ours on positions only (Σ 4‖Δ²q‖² / (dt³ σ²)), a far stiffer cost. At 1e-7 one
+    /// gradient step overshoots (the cost's curvature times the step is ~270 > 2) and the samples
+    /// turn into zig-zags; 2e-10 keeps the step stable (curvature × step ≈ 0.5) and still smooths.
     pub smoothness_weight: f64,
     /// Time between waypoints of the GP prior.
     pub dt: f64,
@@ -27,7 +30,7 @@ impl Default for CostConfig {
         Self {
             collision_weight: 1e-2,
             collision_margin: 0.01,
-            smoothness_weight: 1e-7,
+            smoothness_weight: 2e-10,
             dt: 5.0 / 64.0,
             sigma_gp: 1e-2,
             clip: 1.0,

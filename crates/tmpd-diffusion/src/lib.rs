@@ -7,7 +7,8 @@
 //!   are its two schedules. The network plugs in through [`Denoiser`].
 //!
 //! - [`TemporalUnet`]: MPD's temporal U-Net on candle; [`train`]: its DDPM training;
-//!   [`DiffusionModel`]: a trained model from disk; [`MpdPlanner`]: MPD as a `Planner`.
+//!   [`DiffusionModel`]: a trained model from disk; [`MpdPlanner`], [`TmpdPlanner`]: the
+//!   diffusion planners.
 //! - [`kernels`]: the fast CPU convolution and GroupNorm + Mish behind the network.
 
 mod error;
@@ -15,8 +16,8 @@ pub mod guidance;
 pub mod kernels;
 pub mod model;
 mod model_file;
-mod mpd;
 mod normalize;
+mod planners;
 mod sampler;
 mod schedule;
 pub mod train;
@@ -24,7 +25,7 @@ pub mod train;
 pub use error::DiffusionError;
 pub use model::{TemporalUnet, UnetConfig};
 pub use model_file::{DiffusionModel, ModelConfig};
-pub use mpd::{MpdPlanner, smoothness};
 pub use normalize::Normalizer;
+pub use planners::{MpdPlanner, TmpdDecision, TmpdPlanner, smoothness};
 pub use sampler::{Denoiser, SampleRequest, SamplerConfig, sample};
 pub use schedule::{MAX_BETA, NoiseSchedule, ScheduleConfig};

@@ -3,8 +3,7 @@
 //! A thin layer over the library crates: argument parsing, file I/O and output.
 
 mod commands;
-mod io;
-mod render;
+mod model;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -19,11 +18,11 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// The quick-start job: a tethered robot on a random scene, its taut tether and a picture.
+    /// The quick-start job: one lifelong tethered-navigation trial with TMPD on the shipped model.
     Demo(commands::demo::Args),
     /// Generate the expert dataset (RRTConnect → B-spline → GPMP).
     Data(commands::data::Args),
-    /// Plan a path with a planner (RRTConnect, Topo-RRT, Topo-A*).
+    /// Plan a path with a planner (RRTConnect, Topo-RRT, Topo-A*, MPD, TMPD).
     Plan(commands::plan::Args),
     /// Print (or write) a random benchmark scene as JSON.
     Scene(commands::scene::Args),
@@ -33,6 +32,8 @@ enum Command {
     Train(commands::train::Args),
     /// Draw a scene, paths and their taut tethers to SVG or PNG.
     Render(commands::render::Args),
+    /// Benchmarks: lifelong navigation (Table II), tether-free queries (Table I), ablation (Table III).
+    Bench(commands::bench::Args),
 }
 
 fn main() -> ExitCode {
@@ -45,6 +46,7 @@ fn main() -> ExitCode {
         Command::Train(a) => commands::train::run(a),
         Command::Plan(a) => commands::plan::run(a),
         Command::Render(a) => commands::render::run(a),
+        Command::Bench(a) => commands::bench::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,7 +1,6 @@
 //! `tmpd data`: the expert dataset (RRTConnect → B-spline → GPMP), in parallel over contexts,
 //! resumable, written atomically as safetensors plus a JSON sidecar.
 
-use crate::io::{write_atomic, write_text_atomic};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -12,6 +11,7 @@ use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
+use tmpd_bench::io::{write_atomic, write_text_atomic};
 use tmpd_geom::base_map;
 use tmpd_plan::{ContextData, DataConfig, Dataset, Rejections, generate_context};
 

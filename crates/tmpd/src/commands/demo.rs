@@ -1,69 +1,105 @@
-//! `tmpd demo`: the quick-start job. Until the planners and the diffusion model land, it shows
-//! the tether model end to end: a random benchmark scene, a tethered robot wandering from its
-//! anchor, and the taut tether and tangle verdict after every leg, with a picture.
+//! `tmpd demo`: the quick-start job — one lifelong tethered-navigation trial with TMPD on the
+//! shipped model: a random benchmark scene, an anchor and five goals; every step is planned
+//! from the current position with the tether so far, executed, and the tether updated. Prints a
+//! step-by-step summary and writes a picture.
 
-use crate::io::write_text_atomic;
-use crate::render::{Layer, render_to_file};
 use anyhow::Result;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use std::path::PathBuf;
-use std::sync::Arc;
-use tmpd_geom::{
-    SceneGenConfig, TrialConfig, base_map, path_to_json_string, polyline_length, random_scene, random_walk,
-    sample_trial,
-};
-use tmpd_topo::{DEFAULT_THRESHOLD, FreeSpace, TetherState};
+use tmpd_bench::io::write_text_atomic;
+use tmpd_bench::render::{Layer, render_to_file};
+use tmpd_bench::{LifelongConfig, PlannerKind, lifelong};
+use tmpd_diffusion::TmpdPlanner;
+use tmpd_geom::{path_to_json_string, polyline_length};
 
 /// Arguments of `tmpd demo`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Seed of the scene and the motion.
+    /// Seed of the scene, the trial and the sampling.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Number of legs of 60 steps each.
-    #[arg(long, default_value_t = 5)]
-    legs: usize,
     /// Picture to write (.svg or .png).
     #[arg(long, default_value = "demo.svg")]
     out: PathBuf,
     /// Also write the executed path as Path JSON.
     #[arg(long)]
     path_out: Option<PathBuf>,
+    /// Diffusion model (`model.safetensors` with `model.json` beside it); default: the shipped one.
+    #[arg(long)]
+    model: Option<PathBuf>,
 }
 
 /// Runs `tmpd demo`.
 pub fn run(a: Args) -> Result<()> {
-    let scene = random_scene(&base_map("dense2d")?, &SceneGenConfig::default(), a.seed);
-    let trial = sample_trial(&scene, &TrialConfig::default(), a.seed)?;
-    let space = Arc::new(FreeSpace::new(&scene)?);
-    let mut tether = TetherState::new(space, trial.anchor)?;
-    let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
+    let cfg = LifelongConfig::default();
+    let mut planner = TmpdPlanner::new(crate::model::load(a.model.as_deref())?);
+    let (scene, anchor, goals) = lifelong::make_trial(&cfg, a.seed, 0)?;
     println!(
-        "scene: dense2d random #{} ({} obstacles), anchor ({:.3}, {:.3})",
-        a.seed,
+        "scene: {} random ({} obstacles), anchor ({:.3}, {:.3}), {} goals; planner: TMPD ({} samples)",
+        cfg.map,
         scene.obstacles.len(),
-        trial.anchor.x,
-        trial.anchor.y
+        anchor.x,
+        anchor.y,
+        goals.len(),
+        planner.cfg.samples
     );
-    println!("leg  path_len  taut_len  max|W|  tangled");
-    for leg in 1..=a.legs {
-        let walk = random_walk(&scene, &mut rng, tether.end(), 60, 0.04, 0.05);
-        tether.extend(&walk)?;
-        let taut = tether.taut();
-        println!(
-            "{leg:>3}  {:>8.3}  {:>8.3}  {:>6.3}  {}",
-            polyline_length(tether.history()),
-            polyline_length(&taut),
-            tether.max_abs_winding(),
-            tether.is_tangled(DEFAULT_THRESHOLD)
-        );
+    // Per step: (samples, collision-free, classes, classes evaluated) of the back-end.
+    let mut pools: Vec<(usize, usize, usize, usize)> = Vec::new();
+    let mut last_pool = Vec::new();
+    let rec = lifelong::run_trial(&cfg, a.seed, 0, PlannerKind::Tmpd, &mut planner, &mut |_, p: &TmpdPlanner, _| {
+        if let Some(d) = &p.last {
+            pools.push((d.samples.len(), d.free.len(), d.selection.classes.len(), d.selection.evaluated));
+            last_pool.clone_from(&d.samples);
+        }
+    })?;
+    println!("step  goal               time_s  free/samples  classes  evaluated  length  max|W|  tether");
+    for (k, s) in rec.steps.iter().enumerate() {
+        let goal = goals[k];
+        match (&s.error, pools.get(k)) {
+            (None, Some(&(n, free, classes, evaluated))) => println!(
+                "{:>4}  ({:>6.3}, {:>6.3})  {:>7.2}  {:>12}  {:>7}  {:>9}  {:>6.3}  {:>6.3}  {}",
+                k + 1,
+                goal.x,
+                goal.y,
+                s.time_s,
+                format!("{free}/{n}"),
+                classes,
+                evaluated,
+                polyline_length(&lifelong::points(&s.path)),
+                s.max_abs_winding,
+                if s.tangle_free { "tangle-free" } else { "TANGLED" }
+            ),
+            (e, _) => println!(
+                "{:>4}  ({:>6.3}, {:>6.3})  {:>7.2}  failed: {}",
+                k + 1,
+                goal.x,
+                goal.y,
+                s.time_s,
+                e.as_deref().unwrap_or("no plan")
+            ),
+        }
     }
-    let layers = [Layer::Path { points: tether.history().to_vec(), color: 0 }, Layer::Taut { points: tether.taut() }];
-    render_to_file(&scene, &layers, &a.out)?;
+    let (history, taut) = lifelong::replay(&scene, &rec)?;
+    println!(
+        "trial: {}; taut tether {:.3} long, J_topo {:.3}",
+        if rec.tangle_free {
+            "every goal reached, tether never tangled"
+        } else if rec.reach {
+            "every goal reached, but the tether tangled"
+        } else {
+            "a goal was not reached"
+        },
+        polyline_length(&taut),
+        rec.topo_energy
+    );
+    let layers = vec![
+        Layer::Candidates { paths: last_pool },
+        Layer::Path { points: history.clone(), color: 0 },
+        Layer::Taut { points: taut },
+    ];
+    render_to_file(&scene, layers, &a.out)?;
     if let Some(p) = &a.path_out {
-        write_text_atomic(p, &path_to_json_string(tether.history()))?;
+        write_text_atomic(p, &path_to_json_string(&history))?;
     }
-    println!("picture: {} (blue: executed path, red: taut tether)", a.out.display());
+    println!("picture: {} (blue: executed path, red: taut tether, grey: the last step's samples)", a.out.display());
     Ok(())
 }

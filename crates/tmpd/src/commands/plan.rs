@@ -1,13 +1,13 @@
 //! `tmpd plan`: one planning query with any planner.
 
-use crate::io::{read_path, read_scene};
 use anyhow::{Context, Result, bail};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::json;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
-use tmpd_diffusion::{DiffusionModel, MpdPlanner};
+use tmpd_bench::io::{read_path, read_scene};
+use tmpd_diffusion::{MpdPlanner, TmpdPlanner};
 use tmpd_geom::Vec2;
 use tmpd_plan::{AstarKey, PlanRequest, Planner, RrtConnect, StopCondition, TopoAstar, TopoAstarConfig, TopoRrt};
 use tmpd_topo::{DEFAULT_THRESHOLD, FreeSpace, PATH_TOLERANCE, TetherState};
@@ -21,8 +21,10 @@ pub enum PlannerName {
     TopoRrt,
     /// Grid A* over (cell, homotopy class), pruning tangled states (paper baseline).
     TopoAstar,
-    /// Motion Planning Diffusion: guided samples of the trained model (needs --model for now).
+    /// Motion Planning Diffusion: guided samples of the diffusion model (tether-blind).
     Mpd,
+    /// TMPD: the thermodynamic sampling schedule and the topological back-end.
+    Tmpd,
 }
 
 /// Topo-A*'s closed-set key on the command line.
@@ -34,26 +36,11 @@ pub enum KeyName {
     Winding,
 }
 
-/// Loads `FILE` (`model.safetensors`) and the `model.json` beside it.
-pub fn load_model(file: &Path) -> Result<DiffusionModel> {
-    let weights = std::fs::read(file).with_context(|| format!("cannot read model file {}", file.display()))?;
-    let json_path = file.with_extension("json");
-    let json = std::fs::read_to_string(&json_path)
-        .with_context(|| format!("cannot read model config {}", json_path.display()))?;
-    DiffusionModel::from_bytes(&weights, &json).with_context(|| format!("invalid model {}", file.display()))
-}
-
 impl PlannerName {
     fn build(self, a: &Args) -> Result<Box<dyn Planner>> {
         Ok(match self {
-            PlannerName::Mpd => {
-                let Some(file) = &a.model else {
-                    bail!(
-                        "no default diffusion model ships yet (training is in progress): pass --model DIR/model.safetensors from `tmpd train`"
-                    );
-                };
-                Box::new(MpdPlanner::new(Arc::new(load_model(file)?)))
-            }
+            PlannerName::Mpd => Box::new(MpdPlanner::new(crate::model::load(a.model.as_deref())?)),
+            PlannerName::Tmpd => Box::new(TmpdPlanner::new(crate::model::load(a.model.as_deref())?)),
             PlannerName::RrtConnect => Box::new(RrtConnect::default()),
             PlannerName::TopoRrt => Box::new(TopoRrt::default()),
             PlannerName::TopoAstar => Box::new(TopoAstar::new(TopoAstarConfig {
@@ -111,7 +98,8 @@ pub struct Args {
     /// Topo-A* homotopy key.
     #[arg(long, value_enum, default_value = "exact")]
     astar_key: KeyName,
-    /// Diffusion model (`model.safetensors` with its `model.json` beside it) for `--planner mpd`.
+    /// Diffusion model (`model.safetensors` with its `model.json` beside it) for mpd and tmpd;
+    /// default: the shipped model.
     #[arg(long)]
     model: Option<PathBuf>,
 }

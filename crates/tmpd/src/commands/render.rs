@@ -1,10 +1,10 @@
 //! `tmpd render`: a picture of a scene, paths and their taut tethers.
 
-use crate::io::{read_path, read_scene};
-use crate::render::{Layer, render_to_file};
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 use std::sync::Arc;
+use tmpd_bench::io::{read_path, read_scene};
+use tmpd_bench::render::{Layer, render_to_file};
 use tmpd_topo::{FreeSpace, PATH_TOLERANCE, taut_tether};
 
 /// Arguments of `tmpd render`.
@@ -40,5 +40,5 @@ pub fn run(a: Args) -> Result<()> {
             layers.push(Layer::Path { points, color: i });
         }
     }
-    render_to_file(&scene, &layers, &a.out)
+    render_to_file(&scene, layers, &a.out)
 }

@@ -1,8 +1,8 @@
 //! `tmpd scene`: a random benchmark scene.
 
-use crate::io::write_text_atomic;
 use anyhow::Result;
 use std::path::PathBuf;
+use tmpd_bench::io::write_text_atomic;
 use tmpd_geom::{SceneGenConfig, base_map, random_scene};
 
 /// Arguments of `tmpd scene`.

@@ -1,10 +1,10 @@
 //! `tmpd topo`: winding numbers, taut tether and tangle test of a path.
 
-use crate::io::{read_path, read_scene};
 use anyhow::{Context, Result};
 use serde_json::json;
 use std::path::PathBuf;
 use std::sync::Arc;
+use tmpd_bench::io::{read_path, read_scene};
 use tmpd_geom::polyline_length;
 use tmpd_topo::{Barrier, DEFAULT_THRESHOLD, FreeSpace, PATH_TOLERANCE, TetherState, max_abs, winding_vector};
 

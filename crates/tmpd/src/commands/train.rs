@@ -2,7 +2,6 @@
 //! atomic checkpoints that survive `kill -9` (rerun the same command to resume), and early stopping.
 //! The best EMA weights (by validation loss) are kept as `DIR/model.safetensors` + `DIR/model.json`.
 
-use crate::io::{write_atomic, write_text_atomic};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
@@ -10,6 +9,7 @@ use sha2::{Digest, Sha256};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use tmpd_bench::io::{write_atomic, write_text_atomic};
 use tmpd_diffusion::train::{TrainConfig, TrainState, Trainer, prepare};
 use tmpd_diffusion::{ModelConfig, ScheduleConfig, UnetConfig};
 use tmpd_plan::Dataset;

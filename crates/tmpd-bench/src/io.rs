@@ -1,4 +1,4 @@
-//! File input and atomic output for the commands.
+//! File input and atomic output.
 
 use anyhow::{Context, Result};
 use std::path::Path;

@@ -21,6 +21,21 @@ pub enum Layer {
         /// The polyline.
         points: Vec<Vec2>,
     },
+    /// Candidate paths (thin, grey).
+    Candidates {
+        /// The polylines.
+        paths: Vec<Vec<Vec2>>,
+    },
+}
+
+/// One picture of a figure: a title, a scene and what is drawn over it.
+pub struct Panel<'a> {
+    /// Caption drawn above the panel.
+    pub title: String,
+    /// The scene.
+    pub scene: &'a Scene,
+    /// Drawn in order.
+    pub layers: Vec<Layer>,
 }
 
 const PALETTE: [RGBColor; 6] = [
@@ -35,14 +50,36 @@ const TAUT: RGBColor = RGBColor(214, 39, 40);
 const OBSTACLE: RGBColor = RGBColor(120, 120, 120);
 const SIZE: u32 = 800;
 
-/// Renders to `.svg` or `.png` (atomically).
-pub fn render_to_file(scene: &Scene, layers: &[Layer], out: &Path) -> Result<()> {
+/// Renders one scene to `.svg` or `.png` (atomically).
+pub fn render_to_file(scene: &Scene, layers: Vec<Layer>, out: &Path) -> Result<()> {
+    render_panels(&[Panel { title: String::new(), scene, layers }], out)
+}
+
+/// Renders panels side by side to `.svg` or `.png` (atomically).
+pub fn render_panels(panels: &[Panel], out: &Path) -> Result<()> {
     let ext = out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    let size =
+        (SIZE * panels.len().max(1) as u32, SIZE + if panels.iter().any(|p| !p.title.is_empty()) { 40 } else { 0 });
     write_atomic(out, |tmp| match ext.as_deref() {
-        Some("svg") => draw(SVGBackend::new(tmp, (SIZE, SIZE)).into_drawing_area(), scene, layers),
-        Some("png") => draw(BitMapBackend::new(tmp, (SIZE, SIZE)).into_drawing_area(), scene, layers),
+        Some("svg") => draw_all(SVGBackend::new(tmp, size).into_drawing_area(), panels),
+        Some("png") => draw_all(BitMapBackend::new(tmp, size).into_drawing_area(), panels),
         _ => bail!("unsupported picture format for {} (use .svg or .png)", out.display()),
     })
+}
+
+fn draw_all<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, panels: &[Panel]) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing failed: {err:?}");
+    root.fill(&WHITE).map_err(e)?;
+    for (area, panel) in root.split_evenly((1, panels.len().max(1))).into_iter().zip(panels) {
+        let area =
+            if panel.title.is_empty() { area } else { area.titled(&panel.title, ("sans-serif", 28)).map_err(e)? };
+        draw(area, panel.scene, &panel.layers)?;
+    }
+    root.present().map_err(e)?;
+    Ok(())
 }
 
 fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, scene: &Scene, layers: &[Layer]) -> Result<()>
@@ -50,7 +87,6 @@ where
     DB::ErrorType: 'static,
 {
     let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing failed: {err:?}");
-    root.fill(&WHITE).map_err(e)?;
     let (lo, hi) = (scene.bounds.min, scene.bounds.max);
     let pad = 0.03 * (hi - lo).x.max((hi - lo).y);
     let area = root.margin(10, 10, 10, 10);
@@ -95,6 +131,14 @@ where
                         .map_err(e)?;
                 }
             }
+            Layer::Candidates { paths } => {
+                let s = RGBColor(150, 150, 150).mix(0.6).stroke_width(1);
+                chart
+                    .draw_series(
+                        paths.iter().map(|p| PathElement::new(p.iter().map(|&q| xy(q)).collect::<Vec<_>>(), s)),
+                    )
+                    .map_err(e)?;
+            }
             Layer::Taut { points } => {
                 let s = TAUT.mix(0.8).stroke_width(4);
                 chart
@@ -106,6 +150,5 @@ where
             }
         }
     }
-    root.present().map_err(e)?;
     Ok(())
 }

@@ -1,0 +1,79 @@
+//! The paper's figures from trial records: the planners on one trial side by side (Fig. 5) and
+//! TMPD's candidate pool with the chosen path and its taut tether (Fig. 4).
+
+use crate::lifelong::{LifelongConfig, TrialRecord, make_trial, replay, run_trial};
+use crate::planners::PlannerKind;
+use crate::render::{Layer, Panel, render_panels};
+use anyhow::{Result, bail};
+use std::path::Path;
+use std::sync::Arc;
+use tmpd_diffusion::{DiffusionModel, SamplerConfig, TmpdPlanner};
+use tmpd_geom::{Scene, Vec2};
+
+/// Fig. 5: every planner's executed history (blue) and final taut tether (red) on trial `i`.
+pub fn side_by_side(records: &[TrialRecord], i: usize, out: &Path) -> Result<()> {
+    let mine: Vec<&TrialRecord> = records.iter().filter(|r| r.trial == i).collect();
+    let Some(first) = mine.first() else { bail!("no records of trial {i}") };
+    let scene = Scene::from_json_value(&first.scene)?;
+    let mut panels = Vec::new();
+    for r in &mine {
+        let (history, taut) = replay(&scene, r)?;
+        let verdict = if r.tangle_free {
+            "tangle-free"
+        } else if r.reach {
+            "TANGLED"
+        } else {
+            "did not reach"
+        };
+        panels.push(Panel {
+            title: format!("{} — {verdict}", r.planner.label()),
+            scene: &scene,
+            layers: vec![Layer::Path { points: history, color: 0 }, Layer::Taut { points: taut }],
+        });
+    }
+    render_panels(&panels, out)
+}
+
+/// Fig. 4: TMPD on trial `i` again, at the step whose back-end evaluated the most classes: the
+/// history so far (blue), all guided samples (grey), the chosen path (green) and the taut tether
+/// after it (red).
+pub fn candidate_pool(
+    cfg: &LifelongConfig,
+    seed: u64,
+    i: usize,
+    model: &Arc<DiffusionModel>,
+    sampler: Option<&SamplerConfig>,
+    out: &Path,
+) -> Result<()> {
+    let mut planner = TmpdPlanner::new(model.clone());
+    if let Some(s) = sampler {
+        planner.cfg = s.clone();
+    }
+    let mut best: Option<(usize, usize, Vec<Vec2>, Vec<Vec<Vec2>>, Vec<Vec2>, Vec<Vec2>)> = None;
+    run_trial(cfg, seed, i, PlannerKind::Tmpd, &mut planner, &mut |k, p: &TmpdPlanner, tether| {
+        let Some(d) = &p.last else { return };
+        let chosen = d.samples[d.free[d.selection.candidate]].clone();
+        let score = (d.selection.evaluated, d.selection.classes.len());
+        if best.as_ref().is_none_or(|b| (b.0, b.1) < score) {
+            let mut after = tether.clone();
+            let taut = if after.extend(&chosen[1..]).is_ok() { after.taut() } else { Vec::new() };
+            best = Some((score.0, score.1, tether.history().to_vec(), d.samples.clone(), chosen, taut));
+            let _ = k;
+        }
+    })?;
+    let Some((evaluated, classes, history, samples, chosen, taut)) = best else {
+        bail!("TMPD planned no step of trial {i}")
+    };
+    let (scene, _, _) = make_trial(cfg, seed, i)?;
+    let panel = Panel {
+        title: format!("TMPD: {} samples, {classes} classes, {evaluated} evaluated", samples.len()),
+        scene: &scene,
+        layers: vec![
+            Layer::Candidates { paths: samples },
+            Layer::Path { points: history, color: 0 },
+            Layer::Path { points: chosen, color: 1 },
+            Layer::Taut { points: taut },
+        ],
+    };
+    render_panels(&[panel], out)
+}

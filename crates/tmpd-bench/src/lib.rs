@@ -1,0 +1,20 @@
+//! # tmpd-bench — benchmarks
+//!
+//! - [`lifelong`]: one lifelong tethered-navigation trial of one planner ([`lifelong::run_trial`]),
+//!   self-contained records ([`lifelong::TrialRecord`]).
+//! - [`runner`]: trials × planners in parallel, resumable from `trials.jsonl`.
+//! - [`report`]: the paper's metrics and tables.
+//! - [`figures`]: the paper's Fig. 4 and Fig. 5; [`render`]: pictures (plotters, SVG or PNG); [`io`]: file input and atomic output.
+//! - [`planners`]: the benchmarked planners by name.
+
+pub mod figures;
+pub mod io;
+pub mod lifelong;
+pub mod planners;
+pub mod render;
+pub mod report;
+pub mod runner;
+
+pub use lifelong::{LifelongConfig, StepRecord, TrialRecord, run_trial};
+pub use planners::PlannerKind;
+pub use runner::{RunSpec, run};

@@ -1,0 +1,223 @@
+//! Lifelong tethered navigation (paper Sec. V-C): on a random benchmark scene, a robot tethered at
+//! an anchor visits waypoints in turn; each planner plans each step from the current position
+//! with the tether state, the step is executed and the tether updated.
+
+use crate::planners::PlannerKind;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+use tmpd_geom::{
+    Scene, SceneGenConfig, TrialConfig, Vec2, base_map, derive_seed, polyline_length, random_scene, sample_trial,
+};
+use tmpd_plan::{PlanRequest, Planner, StopCondition};
+use tmpd_topo::{Barrier, DEFAULT_THRESHOLD, FreeSpace, TetherState};
+
+/// How trials are made and judged; the defaults are the paper's.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LifelongConfig {
+    /// Base map of the random scenes.
+    pub map: String,
+    /// Random scene generation.
+    pub scene: SceneGenConfig,
+    /// Anchor and waypoint sampling (its `waypoints`: 5 lifelong, 1 for the tether-free table).
+    pub trial: TrialConfig,
+    /// Tangle threshold `W_th`.
+    pub threshold: f64,
+    /// Φ of the reported topological energy.
+    pub barrier: Barrier,
+    /// Time limit of one planning step, in seconds.
+    pub step_timeout_s: f64,
+    /// Waypoints of the resampled path on which smoothness is measured.
+    pub smoothness_points: usize,
+}
+
+impl Default for LifelongConfig {
+    fn default() -> Self {
+        Self {
+            map: "dense2d".into(),
+            scene: SceneGenConfig::default(),
+            trial: TrialConfig::default(),
+            threshold: DEFAULT_THRESHOLD,
+            barrier: Barrier::default(),
+            step_timeout_s: 30.0,
+            smoothness_points: 64,
+        }
+    }
+}
+
+/// The scene and the anchor + waypoints of trial `i` of a run seeded with `seed` (the same for
+/// every planner).
+pub fn make_trial(cfg: &LifelongConfig, seed: u64, i: usize) -> anyhow::Result<(Scene, Vec2, Vec<Vec2>)> {
+    let scene = random_scene(&base_map(&cfg.map)?, &cfg.scene, derive_seed(seed, 2 * i as u64));
+    let trial = sample_trial(&scene, &cfg.trial, derive_seed(seed, 2 * i as u64 + 1))?;
+    Ok((scene, trial.anchor, trial.waypoints))
+}
+
+/// One planning step as executed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepRecord {
+    /// The planned path (empty when planning failed).
+    pub path: Vec<[f64; 2]>,
+    /// Planning time.
+    pub time_s: f64,
+    /// A path from the current position to the goal was found.
+    pub reached: bool,
+    /// It keeps the planner's robot radius clear of every obstacle (exact check).
+    pub collision_free: bool,
+    /// The taut tether of the whole executed history after this step is below `W_th`.
+    pub tangle_free: bool,
+    /// Its `max |W|`.
+    pub max_abs_winding: f64,
+    /// Why planning or execution failed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// One trial of one planner, self-contained (scene and waypoints included) so that anyone can
+/// re-check it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialRecord {
+    /// Trial index.
+    pub trial: usize,
+    /// Planner name.
+    pub planner: PlannerKind,
+    /// The run's seed.
+    pub seed: u64,
+    /// The scene (scene JSON).
+    pub scene: serde_json::Value,
+    /// The tether's anchor (the robot's start).
+    pub anchor: [f64; 2],
+    /// The goals in order.
+    pub waypoints: Vec<[f64; 2]>,
+    /// The robot radius the planner planned and was checked for.
+    pub robot_radius: f64,
+    /// The executed steps (fewer than the waypoints when one failed).
+    pub steps: Vec<StepRecord>,
+    /// Every waypoint reached without collision.
+    pub reach: bool,
+    /// Reached, and the tether never tangled.
+    pub tangle_free: bool,
+    /// `J_topo` of the final taut tether.
+    pub topo_energy: f64,
+}
+
+fn xy(p: Vec2) -> [f64; 2] {
+    [p.x, p.y]
+}
+
+/// The path as points.
+pub fn points(path: &[[f64; 2]]) -> Vec<Vec2> {
+    path.iter().map(|p| Vec2::new(p[0], p[1])).collect()
+}
+
+/// `n` points evenly spaced by arc length along a polyline.
+pub fn resample(path: &[Vec2], n: usize) -> Vec<Vec2> {
+    let total = polyline_length(path);
+    if path.len() < 2 || total == 0.0 || n < 2 {
+        return vec![*path.first().unwrap_or(&Vec2::default()); n.max(1)];
+    }
+    let mut out = Vec::with_capacity(n);
+    let (mut seg, mut done) = (0, 0.0);
+    for k in 0..n {
+        let target = total * k as f64 / (n - 1) as f64;
+        while seg + 2 < path.len() && done + path[seg].dist(path[seg + 1]) < target {
+            done += path[seg].dist(path[seg + 1]);
+            seg += 1;
+        }
+        let len = path[seg].dist(path[seg + 1]);
+        let t = if len > 0.0 { ((target - done) / len).clamp(0.0, 1.0) } else { 0.0 };
+        out.push(path[seg].lerp(path[seg + 1], t));
+    }
+    out
+}
+
+/// Runs trial `i` with one planner; `observe(step, planner, tether before the step)` sees each
+/// step's planner after it planned successfully (for figures).
+pub fn run_trial<P: Planner + ?Sized>(
+    cfg: &LifelongConfig,
+    seed: u64,
+    i: usize,
+    kind: PlannerKind,
+    planner: &mut P,
+    observe: &mut dyn FnMut(usize, &P, &TetherState),
+) -> anyhow::Result<TrialRecord> {
+    let (scene, anchor, waypoints) = make_trial(cfg, seed, i)?;
+    let space = Arc::new(FreeSpace::new(&scene)?);
+    let mut tether = TetherState::new(space, anchor)?;
+    let radius = kind.robot_radius();
+    let mut steps = Vec::new();
+    let mut position = anchor;
+    for (k, &goal) in waypoints.iter().enumerate() {
+        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(derive_seed(seed, i as u64), k as u64));
+        let req = PlanRequest { scene: &scene, robot_radius: radius, start: position, goal, tether: Some(&tether) };
+        let t0 = std::time::Instant::now();
+        let result = planner.plan(&req, &StopCondition::time(cfg.step_timeout_s), &mut rng);
+        let time_s = t0.elapsed().as_secs_f64();
+        let path = match result {
+            Ok(out) => out.path,
+            Err(e) => {
+                let (tangle_free, max_abs_winding) = (!tether.is_tangled(cfg.threshold), tether.max_abs_winding());
+                steps.push(StepRecord {
+                    path: Vec::new(),
+                    time_s,
+                    reached: false,
+                    collision_free: true,
+                    tangle_free,
+                    max_abs_winding,
+                    error: Some(e.to_string()),
+                });
+                break;
+            }
+        };
+        observe(k, &*planner, &tether);
+        let ends =
+            path.first().is_some_and(|p| p.dist(position) < 1e-6) && path.last().is_some_and(|p| p.dist(goal) < 1e-6);
+        let collision_free = scene.check_path(&path, radius, 1e-9).is_ok();
+        let executed = tether.extend(&path[1.min(path.len())..]);
+        let (tangle_free, max_abs_winding) = (!tether.is_tangled(cfg.threshold), tether.max_abs_winding());
+        let error = executed.as_ref().err().map(|e| format!("cannot execute the path: {e}"));
+        let failed = error.is_some();
+        steps.push(StepRecord {
+            path: path.iter().map(|&p| xy(p)).collect(),
+            time_s,
+            reached: ends && !failed,
+            collision_free,
+            tangle_free,
+            max_abs_winding,
+            error,
+        });
+        if failed {
+            break;
+        }
+        position = goal;
+    }
+    let reach = steps.len() == waypoints.len() && steps.iter().all(|s| s.reached && s.collision_free);
+    let tangle_free = reach && steps.iter().all(|s| s.tangle_free);
+    Ok(TrialRecord {
+        trial: i,
+        planner: kind,
+        seed,
+        scene: scene.to_json_value(),
+        anchor: xy(anchor),
+        waypoints: waypoints.iter().map(|&p| xy(p)).collect(),
+        robot_radius: radius,
+        steps,
+        reach,
+        tangle_free,
+        topo_energy: cfg.barrier.energy(tether.winding()),
+    })
+}
+
+/// The executed history of a record (up to a step that cannot be executed) and its taut tether.
+pub fn replay(scene: &Scene, rec: &TrialRecord) -> anyhow::Result<(Vec<Vec2>, Vec<Vec2>)> {
+    let space = Arc::new(FreeSpace::new(scene)?);
+    let mut tether = TetherState::new(space, Vec2::new(rec.anchor[0], rec.anchor[1]))?;
+    for s in rec.steps.iter().filter(|s| s.path.len() > 1) {
+        if tether.extend(&points(&s.path)[1..]).is_err() {
+            break;
+        }
+    }
+    Ok((tether.history().to_vec(), tether.taut()))
+}

@@ -1,0 +1,137 @@
+//! Metrics over trial records (paper Sec. V-A, "Evaluation Metrics") and the tables.
+
+use crate::lifelong::{TrialRecord, points, resample};
+use crate::planners::PlannerKind;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use tmpd_diffusion::smoothness;
+use tmpd_geom::polyline_length;
+
+/// Mean and standard deviation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct MeanStd {
+    /// Mean (0 with no values).
+    pub mean: f64,
+    /// Population standard deviation.
+    pub std: f64,
+}
+
+/// Mean, standard deviation and median.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct MeanStdMedian {
+    /// Mean.
+    pub mean: f64,
+    /// Population standard deviation.
+    pub std: f64,
+    /// Median.
+    pub median: f64,
+}
+
+fn mean_std(v: &[f64]) -> MeanStd {
+    if v.is_empty() {
+        return MeanStd::default();
+    }
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    MeanStd { mean, std: (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt() }
+}
+
+fn with_median(v: &[f64]) -> MeanStdMedian {
+    let MeanStd { mean, std } = mean_std(v);
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let median = match s.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => s[n / 2],
+        n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
+    };
+    MeanStdMedian { mean, std, median }
+}
+
+/// One planner's row of the table.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PlannerSummary {
+    /// Trials run.
+    pub trials: usize,
+    /// Fraction of trials that reached every waypoint without collision.
+    pub reach: f64,
+    /// Fraction of trials that reached every waypoint and never tangled.
+    pub tangle_free: f64,
+    /// Planning time per step (every attempted step).
+    pub time_s: MeanStdMedian,
+    /// `J_topo` of the final taut tether, over the reached trials.
+    pub topo_energy: MeanStd,
+    /// Length of one step's path, over the steps of the reached trials.
+    pub path_length: MeanStd,
+    /// Smoothness of one step's path (resampled), over the steps of the reached trials.
+    pub smoothness: MeanStd,
+    /// Median `max |W|` after the last step, over the reached trials.
+    pub final_max_abs_winding_median: f64,
+}
+
+/// Summarises one planner's records.
+pub fn summarize(records: &[&TrialRecord], smoothness_points: usize) -> PlannerSummary {
+    let n = records.len();
+    let frac = |k: usize| if n == 0 { 0.0 } else { k as f64 / n as f64 };
+    let times: Vec<f64> = records.iter().flat_map(|r| r.steps.iter().map(|s| s.time_s)).collect();
+    let reached: Vec<&&TrialRecord> = records.iter().filter(|r| r.reach).collect();
+    let paths: Vec<Vec<tmpd_geom::Vec2>> =
+        reached.iter().flat_map(|r| r.steps.iter().map(|s| points(&s.path))).collect();
+    let lengths: Vec<f64> = paths.iter().map(|p| polyline_length(p)).collect();
+    let smooth: Vec<f64> = paths.iter().map(|p| smoothness(&resample(p, smoothness_points))).collect();
+    let energies: Vec<f64> = reached.iter().map(|r| r.topo_energy).collect();
+    let last_w: Vec<f64> = reached.iter().filter_map(|r| r.steps.last().map(|s| s.max_abs_winding)).collect();
+    PlannerSummary {
+        trials: n,
+        reach: frac(reached.len()),
+        tangle_free: frac(records.iter().filter(|r| r.tangle_free).count()),
+        time_s: with_median(&times),
+        topo_energy: mean_std(&energies),
+        path_length: mean_std(&lengths),
+        smoothness: mean_std(&smooth),
+        final_max_abs_winding_median: with_median(&last_w).median,
+    }
+}
+
+/// Summaries of every planner in `records`, keyed by name.
+pub fn summarize_all(records: &[TrialRecord], smoothness_points: usize) -> BTreeMap<&'static str, PlannerSummary> {
+    PlannerKind::ALL
+        .iter()
+        .filter_map(|&k| {
+            let mine: Vec<&TrialRecord> = records.iter().filter(|r| r.planner == k).collect();
+            (!mine.is_empty()).then(|| (k.name(), summarize(&mine, smoothness_points)))
+        })
+        .collect()
+}
+
+fn pct(x: f64) -> String {
+    format!("{:.1} %", 100.0 * x)
+}
+
+/// Table II's layout (Table I's too, with the tangle-free column meaning "never tangled").
+pub fn table_md(summaries: &BTreeMap<&'static str, PlannerSummary>) -> String {
+    let mut s = String::from(
+        "| Method | Trials | Collision-free reach | Tangle-free | Time/step (s) | Median time (s) | Topo-energy | Path length | Smoothness |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for k in PlannerKind::ALL {
+        if let Some(m) = summaries.get(k.name()) {
+            s += &format!(
+                "| {} | {} | {} | {} | {:.2} ± {:.2} | {:.3} | {:.2} ± {:.2} | {:.3} ± {:.2} | {:.1} ± {:.1} |\n",
+                k.label(),
+                m.trials,
+                pct(m.reach),
+                pct(m.tangle_free),
+                m.time_s.mean,
+                m.time_s.std,
+                m.time_s.median,
+                m.topo_energy.mean,
+                m.topo_energy.std,
+                m.path_length.mean,
+                m.path_length.std,
+                m.smoothness.mean,
+                m.smoothness.std
+            );
+        }
+    }
+    s
+}

@@ -1,0 +1,147 @@
+//! Runs trials × planners in parallel, appending each finished trial to `trials.jsonl` so that an
+//! interrupted run resumes where it stopped, then writes `results.json` and `table.md`.
+
+use crate::io::write_text_atomic;
+use crate::lifelong::{LifelongConfig, TrialRecord, run_trial};
+use crate::planners::PlannerKind;
+use crate::report::{summarize_all, table_md};
+use anyhow::{Context, Result, bail};
+use rayon::prelude::*;
+use serde_json::json;
+use std::io::Write;
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+use tmpd_diffusion::{DiffusionModel, SamplerConfig};
+
+/// What to run.
+pub struct RunSpec {
+    /// Trial generation and judging.
+    pub cfg: LifelongConfig,
+    /// Seed of the scenes, trials and planners.
+    pub seed: u64,
+    /// Number of trials.
+    pub trials: usize,
+    /// The planners.
+    pub planners: Vec<PlannerKind>,
+    /// The diffusion model, for MPD and TMPD.
+    pub model: Option<Arc<DiffusionModel>>,
+    /// Replaces the diffusion planners' sampling schedule.
+    pub sampler: Option<SamplerConfig>,
+    /// Trials run at once: `None` runs the classical planners' trials on all threads and the
+    /// diffusion planners' one at a time (each uses every core, as the timing targets assume).
+    pub jobs: Option<usize>,
+}
+
+impl RunSpec {
+    /// The configuration as recorded in `config.json` and `results.json`.
+    pub fn config_json(&self) -> serde_json::Value {
+        json!({
+            "seed": self.seed,
+            "trials": self.trials,
+            "planners": self.planners.iter().map(|k| k.name()).collect::<Vec<_>>(),
+            "lifelong": self.cfg,
+            "sampler": self.sampler,
+            "model": self.model.as_ref().map(|m| serde_json::to_value(&m.config).unwrap_or_default()),
+        })
+    }
+}
+
+/// Reads the finished trials of an earlier run in `dir` (dropping a line cut short by an
+/// interruption) and rewrites the file without it.
+fn resume(path: &Path) -> Result<Vec<TrialRecord>> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Ok(Vec::new()) };
+    let mut records = Vec::new();
+    let mut clean = String::new();
+    for (n, line) in text.lines().enumerate() {
+        match serde_json::from_str::<TrialRecord>(line) {
+            Ok(r) => {
+                records.push(r);
+                clean += line;
+                clean.push('\n');
+            }
+            Err(e) if n + 1 == text.lines().count() => {
+                eprintln!("dropping the unfinished last line of {} ({e})", path.display())
+            }
+            Err(e) => bail!("{} line {}: {e}", path.display(), n + 1),
+        }
+    }
+    write_text_atomic(path, &clean)?;
+    Ok(records)
+}
+
+/// Runs (or resumes) `spec` into `dir`; `progress(done, total)` after every trial. Returns every
+/// record, sorted by planner then trial.
+pub fn run(spec: &RunSpec, dir: &Path, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Vec<TrialRecord>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let config = spec.config_json();
+    let config_path = dir.join("config.json");
+    if let Ok(old) = std::fs::read_to_string(&config_path) {
+        let old: serde_json::Value =
+            serde_json::from_str(&old).with_context(|| format!("invalid {}", config_path.display()))?;
+        if old != config {
+            bail!("{} holds a run with another configuration; use another --out or delete it", dir.display());
+        }
+    } else {
+        write_text_atomic(&config_path, &serde_json::to_string_pretty(&config)?)?;
+    }
+    let jsonl = dir.join("trials.jsonl");
+    let mut records = resume(&jsonl)?;
+    records.retain(|r| spec.planners.contains(&r.planner) && r.trial < spec.trials);
+    let todo: Vec<(PlannerKind, usize)> = spec
+        .planners
+        .iter()
+        .flat_map(|&k| (0..spec.trials).map(move |i| (k, i)))
+        .filter(|&(k, i)| !records.iter().any(|r| r.planner == k && r.trial == i))
+        .collect();
+    let total = spec.planners.len() * spec.trials;
+    let file = std::fs::OpenOptions::new().create(true).append(true).open(&jsonl)?;
+    let sink = Mutex::new((file, records.len(), Vec::new()));
+    progress(records.len(), total);
+    let one = |&(k, i): &(PlannerKind, usize)| -> Result<()> {
+        let mut planner = k.build(spec.model.as_ref(), spec.sampler.as_ref())?;
+        let rec = run_trial(&spec.cfg, spec.seed, i, k, &mut *planner, &mut |_, _, _| {})
+            .with_context(|| format!("trial {i} with {}", k.name()))?;
+        let line = serde_json::to_string(&rec)?;
+        let mut s = sink.lock().map_err(|_| anyhow::anyhow!("a trial thread panicked"))?;
+        writeln!(s.0, "{line}")
+            .and_then(|()| s.0.flush())
+            .with_context(|| format!("cannot append to {}", jsonl.display()))?;
+        s.1 += 1;
+        s.2.push(rec);
+        progress(s.1, total);
+        Ok(())
+    };
+    let (diffusion, classical): (Vec<_>, Vec<_>) = todo.into_iter().partition(|(k, _)| k.uses_model());
+    let pool = |jobs: usize| rayon::ThreadPoolBuilder::new().num_threads(jobs).build();
+    let all_threads = rayon::current_num_threads();
+    pool(spec.jobs.unwrap_or(all_threads))?.install(|| classical.par_iter().try_for_each(one))?;
+    match spec.jobs {
+        Some(j) if j > 1 => pool(j)?.install(|| diffusion.par_iter().try_for_each(one))?,
+        _ => diffusion.iter().try_for_each(one)?,
+    }
+    let new = sink.into_inner().map_err(|_| anyhow::anyhow!("a trial thread panicked"))?.2;
+    records.extend(new);
+    records.sort_by_key(|r| (r.planner, r.trial));
+    write_results(spec, dir, &records)?;
+    Ok(records)
+}
+
+/// `results.json` and `table.md` from the records.
+pub fn write_results(spec: &RunSpec, dir: &Path, records: &[TrialRecord]) -> Result<()> {
+    let summaries = summarize_all(records, spec.cfg.smoothness_points);
+    let results = json!({
+        "config": spec.config_json(),
+        "planners": summaries,
+        "definitions": {
+            "reach": "fraction of trials in which every step's path reached its goal and kept the planner's robot radius clear of every obstacle (exact segment test)",
+            "tangle_free": "fraction of trials that reached every goal and whose taut tether (of the whole executed history) stayed below W_th after every step",
+            "time_s": "wall-clock planning time per step, every attempted step",
+            "topo_energy": "J_topo = sum over obstacles of Phi(|W|) of the final taut tether, over reached trials",
+            "path_length": "Euclidean length of one step's path, over the steps of reached trials",
+            "smoothness": "sum ||q[i+1] - 2 q[i] + q[i-1]|| / dt^2 over the step's path resampled to smoothness_points points by arc length, dt = 1/(smoothness_points - 1), over the steps of reached trials",
+        },
+    });
+    write_text_atomic(&dir.join("results.json"), &serde_json::to_string_pretty(&results)?)?;
+    write_text_atomic(&dir.join("table.md"), &table_md(&summaries))?;
+    Ok(())
+}

@@ -1,0 +1,101 @@
+//! Metrics, resume and determinism of the benchmark runner (with the fast tether-blind RRT).
+#![allow(clippy::unwrap_used, missing_docs)]
+
+use tmpd_bench::lifelong::{StepRecord, TrialRecord, resample};
+use tmpd_bench::report::summarize;
+use tmpd_bench::{LifelongConfig, PlannerKind, RunSpec, run};
+use tmpd_geom::Vec2;
+
+fn step(path: Vec<[f64; 2]>, time_s: f64, reached: bool, tangle_free: bool) -> StepRecord {
+    StepRecord { path, time_s, reached, collision_free: true, tangle_free, max_abs_winding: 0.1, error: None }
+}
+
+fn record(trial: usize, steps: Vec<StepRecord>, reach: bool, tangle_free: bool, topo_energy: f64) -> TrialRecord {
+    TrialRecord {
+        trial,
+        planner: PlannerKind::Tmpd,
+        seed: 0,
+        scene: serde_json::Value::Null,
+        anchor: [0.0, 0.0],
+        waypoints: vec![],
+        robot_radius: 0.05,
+        steps,
+        reach,
+        tangle_free,
+        topo_energy,
+    }
+}
+
+#[test]
+fn metrics_follow_their_definitions() {
+    let straight = vec![[0.0, 0.0], [1.0, 0.0]];
+    let corner = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]];
+    let a = record(0, vec![step(straight.clone(), 1.0, true, true), step(corner, 3.0, true, true)], true, true, 2.0);
+    let b = record(1, vec![step(straight, 2.0, true, false)], true, false, 4.0);
+    let c = record(2, vec![step(vec![], 10.0, false, true)], false, false, 0.0);
+    let m = summarize(&[&a, &b, &c], 64);
+    assert_eq!(m.trials, 3);
+    assert!((m.reach - 2.0 / 3.0).abs() < 1e-12);
+    assert!((m.tangle_free - 1.0 / 3.0).abs() < 1e-12);
+    assert!((m.time_s.mean - 4.0).abs() < 1e-12 && (m.time_s.median - 2.5).abs() < 1e-12, "{:?}", m.time_s);
+    assert!((m.topo_energy.mean - 3.0).abs() < 1e-12 && (m.topo_energy.std - 1.0).abs() < 1e-12);
+    // Steps of reached trials only: lengths 1, 2, 1.
+    assert!((m.path_length.mean - 4.0 / 3.0).abs() < 1e-12);
+    // Straight steps are perfectly smooth; the corner is not.
+    assert!(m.smoothness.mean > 0.0);
+    let r = resample(&[Vec2::new(0.0, 0.0), Vec2::new(3.0, 0.0)], 4);
+    assert!(r.iter().enumerate().all(|(i, p)| (p.x - i as f64).abs() < 1e-12 && p.y == 0.0));
+}
+
+fn spec(trials: usize) -> RunSpec {
+    let mut cfg = LifelongConfig::default();
+    cfg.trial.waypoints = 2;
+    RunSpec {
+        cfg,
+        seed: 7,
+        trials,
+        planners: vec![PlannerKind::RrtConnect, PlannerKind::TopoRrt],
+        model: None,
+        sampler: None,
+        jobs: Some(2),
+    }
+}
+
+fn without_times(mut v: Vec<TrialRecord>) -> Vec<TrialRecord> {
+    for r in &mut v {
+        for s in &mut r.steps {
+            s.time_s = 0.0;
+        }
+    }
+    v
+}
+
+#[test]
+fn an_interrupted_run_resumes_to_the_same_results() {
+    let dir = std::env::temp_dir().join(format!("tmpd-bench-resume-{}", std::process::id()));
+    let (full, cut) = (dir.join("full"), dir.join("cut"));
+    let _ = std::fs::remove_dir_all(&dir);
+    let reference = without_times(run(&spec(3), &full, &|_, _| {}).unwrap());
+    assert_eq!(reference.len(), 6);
+    assert!(full.join("results.json").exists() && full.join("table.md").exists());
+    // Interrupt: keep two finished trials and half of a third line.
+    run(&spec(3), &cut, &|_, _| {}).unwrap();
+    let text = std::fs::read_to_string(cut.join("trials.jsonl")).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let partial = format!("{}\n{}\n{}", lines[0], lines[1], &lines[2][..lines[2].len() / 2]);
+    std::fs::write(cut.join("trials.jsonl"), partial).unwrap();
+    std::fs::remove_file(cut.join("results.json")).unwrap();
+    let first = std::sync::Mutex::new(None);
+    let resumed = without_times(
+        run(&spec(3), &cut, &|done, _| {
+            first.lock().unwrap().get_or_insert(done);
+        })
+        .unwrap(),
+    );
+    assert_eq!(*first.lock().unwrap(), Some(2), "two trials were kept");
+    assert_eq!(resumed, reference, "same records whatever the interruption and the thread count");
+    assert_eq!(std::fs::read_to_string(cut.join("trials.jsonl")).unwrap().lines().count(), 6);
+    // Another configuration in the same folder is refused.
+    assert!(run(&spec(4), &cut, &|_, _| {}).is_err());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

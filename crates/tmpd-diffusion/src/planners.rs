@@ -1,0 +1,138 @@
+//! The diffusion planners: MPD (Carvalho et al.: guided samples, then the collision-free one with
+//! the least length + smoothness) and TMPD (its thermodynamic schedule, then the topological
+//! back-end over the collision-free samples).
+
+use crate::{DiffusionModel, SampleRequest, SamplerConfig, sample};
+use rand::Rng;
+use std::sync::Arc;
+use tmpd_geom::{Vec2, polyline_length};
+use tmpd_plan::{
+    BackendConfig, PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, Selection, StopCondition, backend,
+};
+use tmpd_topo::{FreeSpace, TetherState};
+
+/// Σ‖Δ²q‖ / dt² over the waypoints with dt = 1/(H−1): the smoothness metric used everywhere
+/// (it fits the paper's magnitudes).
+pub fn smoothness(traj: &[Vec2]) -> f64 {
+    let dt = 1.0 / (traj.len().max(2) - 1) as f64;
+    traj.windows(3).map(|w| (w[2] - w[1] * 2.0 + w[0]).norm()).sum::<f64>() / (dt * dt)
+}
+
+/// The guided samples of one query (world coordinates) and the indices of the collision-free ones.
+fn collision_free_samples(
+    model: &DiffusionModel,
+    cfg: &SamplerConfig,
+    req: &PlanRequest,
+    rng: &mut dyn Rng,
+) -> Result<(Vec<Vec<Vec2>>, Vec<usize>), PlanError> {
+    let sreq = SampleRequest { scene: req.scene, robot_radius: req.robot_radius, start: req.start, goal: req.goal };
+    let samples = sample(model, &model.schedule, model.normalizer(), &sreq, cfg, rng)
+        .map_err(|e| PlanError::NoPath(format!("sampling failed: {e}")))?;
+    let free = (0..samples.len())
+        .filter(|&i| samples[i].windows(2).all(|w| req.scene.segment_is_free(w[0], w[1], req.robot_radius)))
+        .collect();
+    Ok((samples, free))
+}
+
+fn no_free_sample(n: usize) -> PlanError {
+    PlanError::NoPath(format!("none of the {n} samples is collision-free"))
+}
+
+/// The MPD planner.
+pub struct MpdPlanner {
+    /// The trained model.
+    pub model: Arc<DiffusionModel>,
+    /// The sampling schedule (MPD's by default).
+    pub cfg: SamplerConfig,
+    /// Weight of smoothness against length when choosing among collision-free samples.
+    pub smoothness_weight: f64,
+}
+
+impl MpdPlanner {
+    /// MPD with its own schedule.
+    pub fn new(model: Arc<DiffusionModel>) -> Self {
+        Self { model, cfg: SamplerConfig::mpd(), smoothness_weight: 1e-3 }
+    }
+}
+
+impl Planner for MpdPlanner {
+    fn name(&self) -> &'static str {
+        "mpd"
+    }
+
+    fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
+        req.validate()?;
+        let clock = stop.start();
+        let (samples, free) = collision_free_samples(&self.model, &self.cfg, req, rng)?;
+        let cost = |t: &Vec<Vec2>| polyline_length(t) + self.smoothness_weight * smoothness(t);
+        let best = free.iter().map(|&i| &samples[i]).min_by(|a, b| cost(a).total_cmp(&cost(b)));
+        let stats =
+            PlanStats { time_s: clock.elapsed_s(), iterations: self.cfg.samples, nodes: free.len(), restarts: 0 };
+        match best {
+            Some(path) => Ok(PlanOutcome { path: path.clone(), stats }),
+            None => Err(no_free_sample(samples.len())),
+        }
+    }
+}
+
+/// The last query of a [`TmpdPlanner`]: its candidate pool and the back-end's choice.
+#[derive(Clone, Debug)]
+pub struct TmpdDecision {
+    /// All guided samples.
+    pub samples: Vec<Vec<Vec2>>,
+    /// The collision-free ones (the back-end's candidates), as indices into `samples`.
+    pub free: Vec<usize>,
+    /// The back-end's selection; its candidate indices refer to `free`.
+    pub selection: Selection,
+}
+
+/// The TMPD planner: the thermodynamic sampling schedule, then the topological back-end.
+pub struct TmpdPlanner {
+    /// The trained model.
+    pub model: Arc<DiffusionModel>,
+    /// The sampling schedule (TMPD's by default).
+    pub cfg: SamplerConfig,
+    /// The back-end (the paper's by default).
+    pub backend: BackendConfig,
+    /// What the last successful query saw and chose (for figures).
+    pub last: Option<TmpdDecision>,
+}
+
+impl TmpdPlanner {
+    /// TMPD with the paper's settings.
+    pub fn new(model: Arc<DiffusionModel>) -> Self {
+        Self { model, cfg: SamplerConfig::tmpd(), backend: BackendConfig::default(), last: None }
+    }
+}
+
+impl Planner for TmpdPlanner {
+    fn name(&self) -> &'static str {
+        "tmpd"
+    }
+
+    fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
+        req.validate()?;
+        let clock = stop.start();
+        let own;
+        let tether = match req.tether {
+            Some(t) => t,
+            None => {
+                own = TetherState::new(Arc::new(FreeSpace::new(req.scene)?), req.start)?;
+                &own
+            }
+        };
+        let (samples, free) = collision_free_samples(&self.model, &self.cfg, req, rng)?;
+        let candidates: Vec<Vec<Vec2>> = free.iter().map(|&i| samples[i].clone()).collect();
+        let selection =
+            backend::select(tether, &candidates, &self.backend)?.ok_or_else(|| no_free_sample(samples.len()))?;
+        let path = candidates[selection.candidate].clone();
+        let stats = PlanStats {
+            time_s: clock.elapsed_s(),
+            iterations: self.cfg.samples,
+            nodes: selection.classes.len(),
+            restarts: 0,
+        };
+        self.last = Some(TmpdDecision { samples, free, selection });
+        Ok(PlanOutcome { path, stats })
+    }
+}

@@ -1,0 +1,149 @@
+//! TMPD's topological back-end (paper, Algorithm 1), independent of where candidates come from:
+//! group the candidates into homotopy classes, score each class by
+//! `J_total = J_topo(hist ∪ τ) + λ·J_len(τ)`, sort, then lazily extend the tether by each class in
+//! that order and return the first whose taut tether passes the veto `max |W| < W_th`; when none
+//! passes, the best-scored one (the paper's fallback).
+
+use serde::{Deserialize, Serialize};
+use tmpd_geom::{Vec2, polyline_length};
+use tmpd_topo::{Barrier, DEFAULT_THRESHOLD, HomotopyKey, TetherState, TopoError, same_winding_class, winding_vector};
+
+/// How candidates are grouped into classes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ClassKey {
+    /// The exact homotopy key (default).
+    Exact,
+    /// The reference code's rule: winding vectors within `tolerance` (L∞).
+    Winding {
+        /// 0.3 in the reference code.
+        tolerance: f64,
+    },
+}
+
+/// Back-end settings; the defaults are the paper's.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BackendConfig {
+    /// λ, the weight of the candidate's length against the topological energy.
+    pub length_weight: f64,
+    /// Φ in `J_topo = Σ Φ(|W|)`.
+    pub barrier: Barrier,
+    /// The veto threshold `W_th`.
+    pub threshold: f64,
+    /// How candidates are grouped.
+    pub class_key: ClassKey,
+}
+
+impl Default for BackendConfig {
+    fn default() -> Self {
+        // λ = 0.8 as in the reference code (the paper gives no value).
+        Self {
+            length_weight: 0.8,
+            barrier: Barrier::default(),
+            threshold: DEFAULT_THRESHOLD,
+            class_key: ClassKey::Exact,
+        }
+    }
+}
+
+/// One homotopy class of the pool, represented by its best-scored member.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ClassScore {
+    /// Index of the representative in the candidate list.
+    pub candidate: usize,
+    /// How many candidates fell into the class.
+    pub members: usize,
+    /// `J_topo(hist ∪ τ)` on the raw concatenation.
+    pub topo_energy: f64,
+    /// `J_len(τ)`.
+    pub length: f64,
+    /// `J_topo + λ·J_len`.
+    pub total: f64,
+}
+
+/// What the back-end chose and why.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Selection {
+    /// Index of the chosen candidate.
+    pub candidate: usize,
+    /// The classes, best score first.
+    pub classes: Vec<ClassScore>,
+    /// How many taut tethers were computed (lazy evaluation).
+    pub evaluated: usize,
+    /// Whether the chosen one passed the veto (false: the fallback).
+    pub tangle_free: bool,
+    /// `max |W|` of the taut tether of history ∪ chosen candidate.
+    pub max_abs_winding: f64,
+}
+
+/// Runs Algorithm 1 on `candidates` (collision-free paths from the tether's end to the goal).
+/// `None` when there are no candidates.
+pub fn select(
+    tether: &TetherState,
+    candidates: &[Vec<Vec2>],
+    cfg: &BackendConfig,
+) -> Result<Option<Selection>, TopoError> {
+    let space = tether.space();
+    let centers = space.centers();
+    let mut classes: Vec<(ClassScore, Option<HomotopyKey>, Vec<f64>)> = Vec::new();
+    for (i, cand) in candidates.iter().enumerate() {
+        let w = winding_vector(cand, centers);
+        // Winding is additive, and the history's equals its taut tether's.
+        let global: Vec<f64> = tether.winding().iter().zip(&w).map(|(a, b)| a + b).collect();
+        let topo_energy = cfg.barrier.energy(&global);
+        let length = polyline_length(cand);
+        let score = ClassScore {
+            candidate: i,
+            members: 1,
+            topo_energy,
+            length,
+            total: topo_energy + cfg.length_weight * length,
+        };
+        let (key, found) = match cfg.class_key {
+            ClassKey::Exact => {
+                let key = space.homotopy_key(cand)?;
+                let found = classes.iter().position(|c| c.1.as_ref() == Some(&key));
+                (Some(key), found)
+            }
+            ClassKey::Winding { tolerance } => {
+                (None, classes.iter().position(|c| same_winding_class(&c.2, &w, tolerance)))
+            }
+        };
+        match found {
+            Some(j) => {
+                let c = &mut classes[j].0;
+                let members = c.members + 1;
+                if score.total < c.total {
+                    *c = score;
+                }
+                c.members = members;
+            }
+            None => classes.push((score, key, w)),
+        }
+    }
+    let mut classes: Vec<ClassScore> = classes.into_iter().map(|c| c.0).collect();
+    classes.sort_by(|a, b| a.total.total_cmp(&b.total).then(a.candidate.cmp(&b.candidate)));
+    let Some(best) = classes.first() else { return Ok(None) };
+    let fallback = best.candidate;
+    let mut first_winding = None;
+    for (evaluated, class) in classes.iter().enumerate() {
+        let mut next = tether.clone();
+        next.extend(&candidates[class.candidate][1..])?;
+        let w = next.max_abs_winding();
+        first_winding.get_or_insert(w);
+        if w < cfg.threshold {
+            let candidate = class.candidate;
+            return Ok(Some(Selection {
+                candidate,
+                classes,
+                evaluated: evaluated + 1,
+                tangle_free: true,
+                max_abs_winding: w,
+            }));
+        }
+    }
+    let evaluated = classes.len();
+    let max_abs_winding = first_winding.unwrap_or(0.0);
+    Ok(Some(Selection { candidate: fallback, classes, evaluated, tangle_free: false, max_abs_winding }))
+}

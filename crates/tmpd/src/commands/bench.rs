@@ -1,0 +1,184 @@
+//! `tmpd bench`: the paper's three tables, regenerated.
+//!
+//! - `lifelong`: Table II (and Fig. 4, Fig. 5): lifelong tethered navigation, any planners.
+//! - `single`: Table I: MPD vs TMPD on tether-free point-to-point queries.
+//! - `ablation`: Table III: TMPD with one sampler setting swept at a time.
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use tmpd_bench::io::write_text_atomic;
+use tmpd_bench::{LifelongConfig, PlannerKind, RunSpec, figures, report, runner};
+use tmpd_diffusion::SamplerConfig;
+
+/// Arguments of `tmpd bench`.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    which: Which,
+}
+
+#[derive(clap::Subcommand)]
+enum Which {
+    /// Lifelong tethered navigation (Table II): results.json, table.md, trials.jsonl, figures.
+    Lifelong(Common),
+    /// Tether-free point-to-point queries (Table I).
+    Single(Common),
+    /// TMPD's sampler settings swept one at a time (Table III).
+    Ablation(Ablation),
+}
+
+#[derive(clap::Args)]
+struct Common {
+    /// Planners, comma-separated (topo-astar, topo-rrt, mpd, tmpd, rrt-connect).
+    #[arg(long)]
+    planners: Option<String>,
+    /// Number of trials.
+    #[arg(long, default_value_t = 100)]
+    trials: usize,
+    /// Seed of scenes, trials and planners.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder (an interrupted run resumes from its trials.jsonl).
+    #[arg(long)]
+    out: PathBuf,
+    /// Diffusion model (`model.safetensors` with `model.json` beside it); default: the shipped one.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Trials run at once (default: classical planners on all cores, diffusion planners one at a
+    /// time, each using all cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Skip the figures.
+    #[arg(long)]
+    no_figures: bool,
+}
+
+#[derive(clap::Args)]
+struct Ablation {
+    #[command(flatten)]
+    common: Common,
+    /// A sweep `FIELD=v1,v2,...` over a `SamplerConfig` field of TMPD (repeatable); default: the
+    /// paper's four (noise_scale, samples, guide_fraction, guide_steps).
+    #[arg(long)]
+    sweep: Vec<String>,
+}
+
+/// Runs `tmpd bench`.
+pub fn run(a: Args) -> Result<()> {
+    match a.which {
+        Which::Lifelong(c) => lifelong(&c, "topo-astar,topo-rrt,mpd,tmpd", LifelongConfig::default()),
+        Which::Single(c) => {
+            let mut cfg = LifelongConfig::default();
+            cfg.trial.waypoints = 1;
+            lifelong(&c, "mpd,tmpd", cfg)
+        }
+        Which::Ablation(a) => ablation(&a),
+    }
+}
+
+fn progress_bar(label: &str) -> ProgressBar {
+    let bar = ProgressBar::new(0);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} trials, {elapsed} elapsed, ETA {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_prefix(label.to_string());
+    bar
+}
+
+fn spec(c: &Common, default_planners: &str, cfg: LifelongConfig, sampler: Option<SamplerConfig>) -> Result<RunSpec> {
+    if c.trials == 0 {
+        bail!("--trials must be at least 1");
+    }
+    if c.jobs == Some(0) {
+        bail!("--jobs must be at least 1");
+    }
+    let planners = PlannerKind::parse_list(c.planners.as_deref().unwrap_or(default_planners))?;
+    let model =
+        if planners.iter().any(|k| k.uses_model()) { Some(crate::model::load(c.model.as_deref())?) } else { None };
+    Ok(RunSpec { cfg, seed: c.seed, trials: c.trials, planners, model, sampler, jobs: c.jobs })
+}
+
+fn execute(spec: &RunSpec, dir: &Path, label: &str) -> Result<Vec<tmpd_bench::TrialRecord>> {
+    let bar = progress_bar(label);
+    let records = runner::run(spec, dir, &|done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    })?;
+    bar.finish_and_clear();
+    Ok(records)
+}
+
+fn lifelong(c: &Common, default_planners: &str, cfg: LifelongConfig) -> Result<()> {
+    let spec = spec(c, default_planners, cfg, None)?;
+    let records = execute(&spec, &c.out, "trials")?;
+    print!("{}", std::fs::read_to_string(c.out.join("table.md"))?);
+    if !c.no_figures {
+        let trial = 0;
+        let fig5 = c.out.join("planners.svg");
+        figures::side_by_side(&records, trial, &fig5).context("figure of the planners")?;
+        println!("figure: {}", fig5.display());
+        if let (Some(model), true) = (&spec.model, spec.planners.contains(&PlannerKind::Tmpd)) {
+            let fig4 = c.out.join("candidates.svg");
+            figures::candidate_pool(&spec.cfg, spec.seed, trial, model, None, &fig4)
+                .context("figure of the candidates")?;
+            println!("figure: {}", fig4.display());
+        }
+    }
+    println!("results: {}", c.out.join("results.json").display());
+    Ok(())
+}
+
+/// The paper's sweeps (Table III).
+const PAPER_SWEEPS: [&str; 4] =
+    ["noise_scale=0.5,0.8,1.8,3.0", "samples=30,70,100,120", "guide_fraction=0.1,0.3,0.7", "guide_steps=5,10,15"];
+
+/// `base` with `field` set to `value` (through serde, so any field of the config can be swept).
+fn with_field(base: &SamplerConfig, field: &str, value: &str) -> Result<SamplerConfig> {
+    let mut v = serde_json::to_value(base)?;
+    let slot = v.get_mut(field).with_context(|| format!("--sweep: SamplerConfig has no field '{field}'"))?;
+    *slot = serde_json::from_str(value).with_context(|| format!("--sweep {field}: '{value}' is not a JSON value"))?;
+    serde_json::from_value(v).with_context(|| format!("--sweep {field}={value}"))
+}
+
+fn ablation(a: &Ablation) -> Result<()> {
+    let c = &a.common;
+    let sweeps: Vec<String> =
+        if a.sweep.is_empty() { PAPER_SWEEPS.map(String::from).to_vec() } else { a.sweep.clone() };
+    let mut table = String::from(
+        "| Hyperparameter | Value | Trials | Collision-free reach | Tangle-free | Time/step (s) | Smoothness |\n|---|---|---|---|---|---|---|\n",
+    );
+    for sweep in &sweeps {
+        let (field, values) =
+            sweep.split_once('=').with_context(|| format!("--sweep '{sweep}': expected FIELD=v1,v2,..."))?;
+        for value in values.split(',').map(str::trim) {
+            let sampler = with_field(&SamplerConfig::tmpd(), field, value)?;
+            let mut planners = c.planners.clone();
+            planners.get_or_insert_with(|| "tmpd".into());
+            let spec = spec(
+                &Common { planners, out: c.out.clone(), model: c.model.clone(), ..*c },
+                "tmpd",
+                LifelongConfig::default(),
+                Some(sampler),
+            )?;
+            let dir = c.out.join(format!("{field}={value}"));
+            let records = execute(&spec, &dir, &format!("{field}={value}"))?;
+            let all: Vec<&tmpd_bench::TrialRecord> = records.iter().collect();
+            let m = report::summarize(&all, spec.cfg.smoothness_points);
+            table += &format!(
+                "| {field} | {value} | {} | {:.1} % | {:.1} % | {:.2} ± {:.2} | {:.1} ± {:.1} |\n",
+                m.trials,
+                100.0 * m.reach,
+                100.0 * m.tangle_free,
+                m.time_s.mean,
+                m.time_s.std,
+                m.smoothness.mean,
+                m.smoothness.std
+            );
+        }
+    }
+    write_text_atomic(&c.out.join("table.md"), &table)?;
+    print!("{table}");
+    Ok(())
+}
