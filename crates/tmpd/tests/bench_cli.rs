@@ -1,0 +1,158 @@
+//! `tmpd bench`, `tmpd plan --planner tmpd|mpd` and `tmpd demo` on the shipped model (tiny runs).
+#![allow(clippy::unwrap_used, missing_docs)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn tmpd(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tmpd")).args(args).output().expect("runs")
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tmpd-bench-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn ok(out: &Output) -> String {
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(out.status.success(), "failed: {}\n{text}", String::from_utf8_lossy(&out.stderr));
+    text
+}
+
+fn fails_with(out: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "should fail: {err}");
+    assert!(err.contains(needle), "stderr lacks '{needle}': {err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn lifelong_bench_writes_its_contract_files_and_figures() {
+    let d = dir("lifelong");
+    let out = d.join("run");
+    ok(&tmpd(&[
+        "bench",
+        "lifelong",
+        "--planners",
+        "topo-rrt,rrt-connect",
+        "--trials",
+        "2",
+        "--seed",
+        "3",
+        "--out",
+        s(&out),
+    ]));
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    for name in ["topo-rrt", "rrt-connect"] {
+        let p = &results["planners"][name];
+        assert_eq!(p["trials"], 2);
+        for key in ["reach", "tangle_free"] {
+            assert!(p[key].as_f64().unwrap() >= 0.0);
+        }
+        for key in ["mean", "std", "median"] {
+            assert!(p["time_s"][key].is_number());
+        }
+        for metric in ["topo_energy", "path_length", "smoothness"] {
+            assert!(p[metric]["mean"].is_number() && p[metric]["std"].is_number());
+        }
+    }
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(out.join("trials.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 4);
+    for l in &lines {
+        assert_eq!(l["waypoints"].as_array().unwrap().len(), 5);
+        assert!(l["scene"]["obstacles"].is_array() && l["anchor"].is_array() && l["seed"] == 3);
+        for step in l["steps"].as_array().unwrap() {
+            for key in ["path", "time_s", "reached", "collision_free", "tangle_free", "max_abs_winding"] {
+                assert!(!step[key].is_null(), "{key}");
+            }
+        }
+    }
+    assert!(std::fs::read_to_string(out.join("table.md")).unwrap().contains("| Topo-RRT |"));
+    assert!(out.join("planners.svg").exists());
+    // Rerunning finds every trial done.
+    ok(&tmpd(&[
+        "bench",
+        "lifelong",
+        "--planners",
+        "topo-rrt,rrt-connect",
+        "--trials",
+        "2",
+        "--seed",
+        "3",
+        "--out",
+        s(&out),
+    ]));
+    assert_eq!(std::fs::read_to_string(out.join("trials.jsonl")).unwrap().lines().count(), 4);
+    fails_with(
+        &tmpd(&["bench", "lifelong", "--planners", "topo-rrt,nope", "--trials", "1", "--out", s(&d.join("x"))]),
+        "unknown planner 'nope'",
+    );
+}
+
+#[test]
+fn diffusion_planners_run_on_the_shipped_model() {
+    let d = dir("plan");
+    let scene = d.join("s.json");
+    std::fs::write(&scene, r#"{"bounds": {"min": [-1, -1], "max": [1, 1]}, "obstacles": [{"type": "circle", "center": [0, 0], "radius": 0.2}]}"#)
+        .unwrap();
+    for planner in ["mpd", "tmpd"] {
+        let out =
+            ok(&tmpd(&["plan", "--planner", planner, "--scene", s(&scene), "--start=-0.7,-0.6", "--goal", "0.7,0.6"]));
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(v["planner"], planner);
+        let path = v["path"].as_array().unwrap();
+        assert_eq!(path.len(), 64);
+        assert!(v["tangle_free"].is_boolean() && v["max_abs_winding"].is_number());
+    }
+    // A corrupt model file: a clear error naming the file.
+    let bad = d.join("bad.safetensors");
+    std::fs::write(&bad, b"not a model").unwrap();
+    std::fs::write(d.join("bad.json"), "{}").unwrap();
+    let out = tmpd(&[
+        "plan",
+        "--planner",
+        "tmpd",
+        "--scene",
+        s(&scene),
+        "--start=-0.7,-0.6",
+        "--goal",
+        "0.7,0.6",
+        "--model",
+        s(&bad),
+    ]);
+    fails_with(&out, "bad.safetensors");
+}
+
+#[test]
+fn ablation_sweeps_a_sampler_field() {
+    let d = dir("ablation");
+    let out = d.join("abl");
+    let text =
+        ok(&tmpd(&["bench", "ablation", "--trials", "1", "--sweep", "samples=6", "--out", s(&out), "--no-figures"]));
+    assert!(text.contains("| samples | 6 | 1 |"), "{text}");
+    assert!(out.join("samples=6").join("results.json").exists());
+    fails_with(
+        &tmpd(&["bench", "ablation", "--trials", "1", "--sweep", "nonsense=1", "--out", s(&out)]),
+        "no field 'nonsense'",
+    );
+}
+
+#[test]
+fn demo_runs_a_lifelong_trial_and_draws_it() {
+    let d = dir("demo");
+    let pic = d.join("demo.svg");
+    let text = ok(&tmpd(&["demo", "--out", s(&pic)]));
+    assert!(text.contains("planner: TMPD") && text.contains("picture:"), "{text}");
+    assert!(std::fs::read_to_string(&pic).unwrap().contains("<svg"));
+}
