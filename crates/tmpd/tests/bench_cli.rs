@@ -1,53 +1,20 @@
 //! `tmpd bench`, `tmpd plan --planner tmpd|mpd` and `tmpd demo` on the shipped model (tiny runs).
 #![allow(clippy::unwrap_used, missing_docs)]
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn tmpd(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tmpd")).args(args).output().expect("runs")
-}
+use common::{SCENE, dir, fails_with, ok, s, tmpd};
 
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tmpd-bench-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn ok(out: &Output) -> String {
-    let text = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert!(out.status.success(), "failed: {}\n{text}", String::from_utf8_lossy(&out.stderr));
-    text
-}
-
-fn fails_with(out: &Output, needle: &str) {
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "should fail: {err}");
-    assert!(err.contains(needle), "stderr lacks '{needle}': {err}");
-    assert!(!err.contains("panicked"), "{err}");
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+/// The small lifelong run of the test below.
+const LIFELONG: [&str; 8] = ["bench", "lifelong", "--planners", "topo-rrt,rrt-connect", "--trials", "2", "--seed", "3"];
 
 #[test]
 fn lifelong_bench_writes_its_contract_files_and_figures() {
     let d = dir("lifelong");
     let out = d.join("run");
-    ok(&tmpd(&[
-        "bench",
-        "lifelong",
-        "--planners",
-        "topo-rrt,rrt-connect",
-        "--trials",
-        "2",
-        "--seed",
-        "3",
-        "--out",
-        s(&out),
-    ]));
+    let out_arg = s(&out);
+    let run = || tmpd(&[&LIFELONG[..], &["--out", &out_arg]].concat());
+    ok(&run());
     let results: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     for name in ["topo-rrt", "rrt-connect"] {
@@ -81,21 +48,10 @@ fn lifelong_bench_writes_its_contract_files_and_figures() {
     assert!(std::fs::read_to_string(out.join("table.md")).unwrap().contains("| Topo-RRT |"));
     assert!(out.join("planners.svg").exists());
     // Rerunning finds every trial done.
-    ok(&tmpd(&[
-        "bench",
-        "lifelong",
-        "--planners",
-        "topo-rrt,rrt-connect",
-        "--trials",
-        "2",
-        "--seed",
-        "3",
-        "--out",
-        s(&out),
-    ]));
+    ok(&run());
     assert_eq!(std::fs::read_to_string(out.join("trials.jsonl")).unwrap().lines().count(), 4);
     fails_with(
-        &tmpd(&["bench", "lifelong", "--planners", "topo-rrt,nope", "--trials", "1", "--out", s(&d.join("x"))]),
+        &tmpd(&["bench", "lifelong", "--planners", "topo-rrt,nope", "--trials", "1", "--out", &s(&d.join("x"))]),
         "unknown planner 'nope'",
     );
 }
@@ -104,11 +60,10 @@ fn lifelong_bench_writes_its_contract_files_and_figures() {
 fn diffusion_planners_run_on_the_shipped_model() {
     let d = dir("plan");
     let scene = d.join("s.json");
-    std::fs::write(&scene, r#"{"bounds": {"min": [-1, -1], "max": [1, 1]}, "obstacles": [{"type": "circle", "center": [0, 0], "radius": 0.2}]}"#)
-        .unwrap();
+    std::fs::write(&scene, SCENE).unwrap();
     for planner in ["mpd", "tmpd"] {
         let out =
-            ok(&tmpd(&["plan", "--planner", planner, "--scene", s(&scene), "--start=-0.7,-0.6", "--goal", "0.7,0.6"]));
+            ok(&tmpd(&["plan", "--planner", planner, "--scene", &s(&scene), "--start=-0.7,-0.6", "--goal", "0.7,0.6"]));
         let v: serde_json::Value = serde_json::from_str(&out).unwrap();
         assert_eq!(v["planner"], planner);
         let path = v["path"].as_array().unwrap();
@@ -124,12 +79,12 @@ fn diffusion_planners_run_on_the_shipped_model() {
         "--planner",
         "tmpd",
         "--scene",
-        s(&scene),
+        &s(&scene),
         "--start=-0.7,-0.6",
         "--goal",
         "0.7,0.6",
         "--model",
-        s(&bad),
+        &s(&bad),
     ]);
     fails_with(&out, "bad.safetensors");
 }
@@ -139,11 +94,11 @@ fn ablation_sweeps_a_sampler_field() {
     let d = dir("ablation");
     let out = d.join("abl");
     let text =
-        ok(&tmpd(&["bench", "ablation", "--trials", "1", "--sweep", "samples=6", "--out", s(&out), "--no-figures"]));
+        ok(&tmpd(&["bench", "ablation", "--trials", "1", "--sweep", "samples=6", "--out", &s(&out), "--no-figures"]));
     assert!(text.contains("| samples | 6 | 1 |"), "{text}");
     assert!(out.join("samples=6").join("results.json").exists());
     fails_with(
-        &tmpd(&["bench", "ablation", "--trials", "1", "--sweep", "nonsense=1", "--out", s(&out)]),
+        &tmpd(&["bench", "ablation", "--trials", "1", "--sweep", "nonsense=1", "--out", &s(&out)]),
         "no field 'nonsense'",
     );
 }
@@ -152,7 +107,7 @@ fn ablation_sweeps_a_sampler_field() {
 fn demo_runs_a_lifelong_trial_and_draws_it() {
     let d = dir("demo");
     let pic = d.join("demo.svg");
-    let text = ok(&tmpd(&["demo", "--out", s(&pic)]));
+    let text = ok(&tmpd(&["demo", "--out", &s(&pic)]));
     assert!(text.contains("planner: TMPD") && text.contains("picture:"), "{text}");
     assert!(std::fs::read_to_string(&pic).unwrap().contains("<svg"));
 }

@@ -1,32 +1,10 @@
 //! `tmpd plan` and `tmpd data`: outputs, determinism, resume, bad input.
 #![allow(clippy::unwrap_used)]
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn tmpd(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tmpd")).args(args).output().expect("runs")
-}
-
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("tmpd-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn s(p: &Path) -> String {
-    p.to_string_lossy().into_owned()
-}
-
-fn fails_with(out: &Output, needle: &str) {
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "should fail: {err}");
-    assert!(err.contains(needle), "stderr lacks '{needle}': {err}");
-    assert!(!err.contains("panicked"), "{err}");
-}
-
-const SCENE: &str = r#"{"bounds": {"min": [-1, -1], "max": [1, 1]}, "obstacles": [{"type": "circle", "center": [0, 0], "radius": 0.2}]}"#;
+use common::{SCENE, dir, fails_with, s, tmpd};
+use std::path::Path;
 
 #[test]
 fn plan_prints_the_contract_json_for_every_planner() {
