@@ -1,0 +1,366 @@
+//! The cable: an XPBD particle chain pinned at the anchor, dragged by the robot, kept gently taut
+//! by a winch, in frictionless contact with the scene's obstacles.
+//!
+//! One substep (small-steps XPBD, one constraint pass per substep):
+//! 1. damp and integrate the free particles, each move clamped to `max_move`;
+//! 2. move the robot end along its path (kinematic) and let the winch pay out or reel in;
+//! 3. project the distance constraints (rest length = cable length / segments), the optional
+//!    bending constraints, then segment–obstacle contacts and the bounds;
+//! 4. velocities from the position change.
+//!
+//! Because no particle moves more than `max_move < radius` per substep and every segment leaves a
+//! substep at least (about) `radius` from every obstacle, no segment can jump across an obstacle:
+//! the cable's homotopy class changes only continuously, as a real cable's does.
+
+use crate::contact::{ObstacleGrid, closest_on_segment};
+use crate::{CableConfig, TetherError};
+use tmpd_geom::{Bounds, Scene, Vec2};
+
+/// The simulated cable.
+pub struct Cable {
+    cfg: CableConfig,
+    grid: ObstacleGrid,
+    bounds: Bounds,
+    x: Vec<Vec2>,
+    v: Vec<Vec2>,
+    prev: Vec<Vec2>,
+    length: f64,
+    time: f64,
+    steps: u64,
+    length_limited: bool,
+    min_clearance: f64,
+    chain: Chain,
+    stretch: f64,
+}
+
+/// How a settle phase ended.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settle {
+    /// Substeps it took.
+    pub steps: u64,
+    /// Whether the cable came to rest before `settle_time`.
+    pub converged: bool,
+}
+
+impl Cable {
+    /// A cable of `cfg.initial_length` lying at `anchor` (which must be free by the cable radius).
+    pub fn new(scene: &Scene, anchor: Vec2, cfg: &CableConfig) -> Result<Self, TetherError> {
+        cfg.validate()?;
+        if !anchor.is_finite() || !scene.point_is_free(anchor, cfg.radius) {
+            return Err(TetherError::Blocked { what: "the anchor", point: anchor });
+        }
+        let n = cfg.particles;
+        // The longest a segment gets, plus the contact distance, plus a margin for stretch.
+        let reach = 0.5 * 1.1 * cfg.max_length / (n - 1) as f64 + cfg.radius + cfg.max_move;
+        let x = vec![anchor; n];
+        Ok(Self {
+            grid: ObstacleGrid::new(scene, reach),
+            bounds: scene.bounds,
+            v: vec![Vec2::default(); n],
+            prev: x.clone(),
+            x,
+            length: cfg.initial_length,
+            time: 0.0,
+            steps: 0,
+            length_limited: false,
+            min_clearance: f64::INFINITY,
+            chain: Chain::default(),
+            stretch: 0.0,
+            cfg: cfg.clone(),
+        })
+    }
+
+    /// The particles, from the anchor to the robot end.
+    pub fn points(&self) -> &[Vec2] {
+        &self.x
+    }
+    /// The robot end of the cable.
+    pub fn end(&self) -> Vec2 {
+        self.x[self.x.len() - 1]
+    }
+    /// Rest length of the cable paid out (m).
+    pub fn length(&self) -> f64 {
+        self.length
+    }
+    /// Polyline length / rest length − 1 (after the last substep).
+    pub fn stretch(&self) -> f64 {
+        self.stretch
+    }
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    /// Substeps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+    /// Whether the winch ever hit `max_length` (the cable then pulls harder than the winch holds).
+    pub fn length_limited(&self) -> bool {
+        self.length_limited
+    }
+    /// Smallest segment–obstacle distance at the end of a substep since the last
+    /// [`Cable::reset_min_clearance`] (with `track_clearance`): negative if a segment ever entered an obstacle.
+    pub fn min_clearance(&self) -> f64 {
+        self.min_clearance
+    }
+    /// Restarts [`Cable::min_clearance`].
+    pub fn reset_min_clearance(&mut self) {
+        self.min_clearance = f64::INFINITY;
+    }
+    /// Kinetic energy (unit particle mass).
+    pub fn kinetic_energy(&self) -> f64 {
+        0.5 * self.v.iter().map(|v| v.norm2()).sum::<f64>()
+    }
+    /// Largest particle speed (m/s).
+    pub fn max_speed(&self) -> f64 {
+        self.v.iter().map(|&v| len(v)).fold(0.0, f64::max)
+    }
+    /// Smallest distance from a cable segment to an obstacle (its surface, not inflated).
+    pub fn clearance(&self) -> f64 {
+        self.x
+            .windows(2)
+            .map(|w| {
+                let m = w[0].lerp(w[1], 0.5);
+                self.grid.near(m).map(|s| closest_on_segment(s, w[0], w[1]).1).fold(f64::INFINITY, f64::min)
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// How fast the winch pays out or reels in (m/s): at least 1.5× the robot speed, so it keeps up.
+    fn winch_speed(&self) -> f64 {
+        self.cfg.winch_speed.max(1.5 * self.cfg.speed)
+    }
+
+    /// Substep length: neither the robot nor the winch moves the cable more than `max_move`.
+    fn substep(&self) -> f64 {
+        self.cfg.max_substep.min(self.cfg.max_move / self.winch_speed())
+    }
+
+    /// Drags the robot end along `path` (its first point must be the current end) at `cfg.speed`.
+    /// `observe` sees the cable after every substep.
+    pub fn follow(&mut self, path: &[Vec2], observe: &mut dyn FnMut(&Cable)) -> Result<(), TetherError> {
+        let Some(&first) = path.first() else { return Ok(()) };
+        if first.dist(self.end()) > 1e-6 {
+            return Err(TetherError::Discontinuous { end: self.end(), start: first });
+        }
+        if let Some(i) = path.iter().position(|p| !p.is_finite()) {
+            return Err(TetherError::NotFinite { index: i });
+        }
+        let h = self.substep();
+        let ds = self.cfg.speed * h;
+        for w in path.windows(2) {
+            let len = w[0].dist(w[1]);
+            let n = (len / ds).ceil().max(1.0) as usize;
+            for k in 1..=n {
+                self.substep_to(w[0].lerp(w[1], k as f64 / n as f64), h);
+                observe(self);
+            }
+        }
+        Ok(())
+    }
+
+    /// Lets the cable come to rest with the robot still (at most `cfg.settle_time`). At rest: the
+    /// mean particle positions over the last `settle_window` moved less than
+    /// `settle_speed · settle_window` from those of the window before (means, because a taut
+    /// cable keeps a substep-scale jitter of about a millimetre), and the stretch is within
+    /// `settle_stretch` of the winch's target.
+    pub fn settle(&mut self, observe: &mut dyn FnMut(&Cable)) -> Settle {
+        let h = self.substep();
+        let end = self.end();
+        let max = (self.cfg.settle_time / h).ceil() as u64;
+        let window = ((self.cfg.settle_window / h).ceil() as u64).max(1);
+        let n = self.x.len();
+        let (mut sum, mut last) = (vec![Vec2::default(); n], None::<Vec<Vec2>>);
+        for k in 1..=max {
+            self.substep_to(end, h);
+            observe(self);
+            for (s, &p) in sum.iter_mut().zip(&self.x) {
+                *s = *s + p;
+            }
+            if k % window == 0 {
+                let mean: Vec<Vec2> = sum.iter().map(|&s| s * (1.0 / window as f64)).collect();
+                sum.fill(Vec2::default());
+                let drift = last.as_ref().map(|l| l.iter().zip(&mean).map(|(a, b)| len(*a - *b)).fold(0.0, f64::max));
+                if drift.is_some_and(|d| d < self.cfg.settle_speed * self.cfg.settle_window)
+                    && (self.stretch - self.cfg.target_stretch).abs() < self.cfg.settle_stretch
+                {
+                    return Settle { steps: k, converged: true };
+                }
+                last = Some(mean);
+            }
+        }
+        Settle { steps: max, converged: false }
+    }
+
+    /// One substep of length `h` with the robot end moved to `robot`.
+    fn substep_to(&mut self, robot: Vec2, h: f64) {
+        let n = self.x.len();
+        let cfg = &self.cfg;
+        // 1. Damped, move-clamped integration of the free particles (unit mass, no gravity: the
+        // cable lies on the plane of motion).
+        let damp = (-cfg.damping * h).exp();
+        self.prev.copy_from_slice(&self.x);
+        for i in 1..n - 1 {
+            let mut d = self.v[i] * (damp * h);
+            let len = len(d);
+            if len > cfg.max_move {
+                d = d * (cfg.max_move / len);
+            }
+            self.x[i] = self.x[i] + d;
+        }
+        // 2. The robot end, and the winch: pay out when stretched beyond the target, reel in when
+        // slack, by at most `max_move` per substep.
+        self.x[n - 1] = robot;
+        // The sensor is the stretch the last substep's constraints could not remove: zero when
+        // slack, positive when the cable is pulled tight against the obstacles or the robot.
+        let stretch = self.stretch;
+        let top = (self.winch_speed() * h).min(cfg.max_move);
+        let dl = (cfg.winch_relaxation * (stretch - cfg.target_stretch) * self.length).clamp(-top, top);
+        let wanted = self.length + dl;
+        self.length = wanted.clamp(cfg.min_length, cfg.max_length);
+        self.length_limited |= wanted > cfg.max_length;
+        // 3. Constraints (inverse masses 0 at the pinned ends). The chain's distance constraints
+        // are solved together, exactly (linearised: a tridiagonal system), so the whole cable
+        // answers a pull within one substep; a Gauss–Seidel pass moves tension one particle per
+        // substep and leaves a long cable slack for minutes.
+        let rest = self.length / (n - 1) as f64;
+        let alpha = cfg.compliance / (h * h);
+        let bending = cfg.bending_compliance.map(|c| c / (h * h));
+        for _ in 0..cfg.iterations {
+            self.chain.solve(&mut self.x, rest, alpha);
+            if let Some(alpha) = bending {
+                for i in 0..n - 2 {
+                    bend(&mut self.x, i, i + 2, 2.0 * rest, alpha);
+                }
+            }
+            self.contacts();
+        }
+        // No particle moves more than `max_move` in a substep (so no segment point does): a
+        // segment that ended the last substep `radius` clear of an obstacle stays outside it.
+        let r = Vec2::new(self.cfg.radius, self.cfg.radius);
+        let (lo, hi) = (self.bounds.min + r, self.bounds.max - r);
+        let max_move = self.cfg.max_move;
+        for (p, &q) in self.x[1..n - 1].iter_mut().zip(&self.prev[1..n - 1]) {
+            let d = *p - q;
+            let len = len(d);
+            let moved = if len > max_move { q + d * (max_move / len) } else { *p };
+            *p = Vec2::new(moved.x.clamp(lo.x, hi.x), moved.y.clamp(lo.y, hi.y));
+        }
+        self.stretch = self.x.windows(2).map(|w| len(w[1] - w[0])).sum::<f64>() / self.length - 1.0;
+        if self.cfg.track_clearance {
+            self.min_clearance = self.min_clearance.min(self.clearance());
+        }
+        // 4. Velocities.
+        for i in 0..n {
+            self.v[i] = (self.x[i] - self.prev[i]) * (1.0 / h);
+        }
+        self.time += h;
+        self.steps += 1;
+    }
+
+    /// Pushes every segment out of the obstacles to the cable radius (one Gauss–Seidel pass).
+    fn contacts(&mut self) {
+        let n = self.x.len();
+        let radius = self.cfg.radius;
+        for i in 0..n - 1 {
+            let (a, b) = (self.x[i], self.x[i + 1]);
+            let (wa, wb) = (inv_mass(i, n), inv_mass(i + 1, n));
+            for s in self.grid.near(a.lerp(b, 0.5)) {
+                let (t, d, normal) = closest_on_segment(s, a, b);
+                let c = d - radius;
+                let denom = wa * (1.0 - t) * (1.0 - t) + wb * t * t;
+                if c < 0.0 && denom > 1e-12 {
+                    let push = -c / denom;
+                    self.x[i] = self.x[i] + normal * (wa * (1.0 - t) * push);
+                    self.x[i + 1] = self.x[i + 1] + normal * (wb * t * push);
+                }
+            }
+        }
+    }
+}
+
+/// Euclidean length by `sqrt` (libm's `hypot`, behind `Vec2::norm`, dominated the profile).
+fn len(v: Vec2) -> f64 {
+    v.norm2().sqrt()
+}
+
+/// Inverse mass of particle `i` of `n`: the anchor and the robot end are pinned.
+fn inv_mass(i: usize, n: usize) -> f64 {
+    if i == 0 || i == n - 1 { 0.0 } else { 1.0 }
+}
+
+/// Projects the XPBD bending constraint `|x_j − x_i| ≥ rest` (resists folding, never stretching).
+fn bend(x: &mut [Vec2], i: usize, j: usize, rest: f64, alpha: f64) {
+    let n = x.len();
+    let (wi, wj) = (inv_mass(i, n), inv_mass(j, n));
+    let d = x[j] - x[i];
+    let len = len(d);
+    let c = len - rest;
+    if len < 1e-12 || wi + wj == 0.0 || c >= 0.0 {
+        return;
+    }
+    let dir = d * (1.0 / len);
+    let dl = -c / (wi + wj + alpha);
+    x[i] = x[i] - dir * (wi * dl);
+    x[j] = x[j] + dir * (wj * dl);
+}
+
+/// Scratch of the exact chain solve.
+#[derive(Default)]
+struct Chain {
+    dir: Vec<Vec2>,
+    rhs: Vec<f64>,
+    pivot: Vec<f64>,
+    upper: Vec<f64>,
+}
+
+impl Chain {
+    /// One linearised XPBD step for all constraints `|x_{i+1} − x_i| ≤ rest` at once (the active
+    /// ones, stretched at the start):
+    /// `(J W Jᵀ + α) Δλ = −C`, tridiagonal because constraints `i` and `i + 1` share particle
+    /// `i + 1`; symmetric positive definite for `α > 0`, so the Thomas algorithm needs no pivoting.
+    /// Then `Δx = W Jᵀ Δλ`.
+    fn solve(&mut self, x: &mut [Vec2], rest: f64, alpha: f64) {
+        let n = x.len();
+        let m = n - 1;
+        self.dir.clear();
+        self.rhs.clear();
+        for i in 0..m {
+            let d = x[i + 1] - x[i];
+            let len = len(d);
+            // A cable pulls but never pushes: only stretched segments are constrained (a slack
+            // straight cable would otherwise buckle into zig-zags). Coincident particles (cable
+            // paid out at one point) carry no constraint either.
+            if len < 1e-12 || len <= rest {
+                self.dir.push(Vec2::default());
+                self.rhs.push(0.0);
+            } else {
+                self.dir.push(d * (1.0 / len));
+                self.rhs.push(rest - len);
+            }
+        }
+        // A_ii = w_i + w_{i+1} + α, A_{i,i+1} = −w_{i+1} (d_i · d_{i+1}).
+        let off = |dir: &[Vec2], i: usize| -inv_mass(i + 1, n) * dir[i].dot(dir[i + 1]);
+        self.pivot.clear();
+        self.upper.clear();
+        for i in 0..m {
+            let a = inv_mass(i, n) + inv_mass(i + 1, n) + alpha;
+            let (p, r) = if i == 0 {
+                (a, self.rhs[0])
+            } else {
+                let b = off(&self.dir, i - 1);
+                (a - b * self.upper[i - 1], self.rhs[i] - b * self.rhs[i - 1])
+            };
+            self.pivot.push(p);
+            self.rhs[i] = r / p;
+            self.upper.push(if i + 1 < m { off(&self.dir, i) / p } else { 0.0 });
+        }
+        for i in (0..m - 1).rev() {
+            self.rhs[i] -= self.upper[i] * self.rhs[i + 1];
+        }
+        // Δx_j = w_j (d_{j−1} Δλ_{j−1} − d_j Δλ_j).
+        for j in 1..n - 1 {
+            x[j] = x[j] + (self.dir[j - 1] * self.rhs[j - 1] - self.dir[j] * self.rhs[j]) * inv_mass(j, n);
+        }
+    }
+}

@@ -1,0 +1,116 @@
+//! Cable–obstacle contacts: a uniform grid of nearby obstacles and the closest point of a segment.
+
+use tmpd_geom::query::closest_param;
+use tmpd_geom::{Scene, Shape, Vec2};
+
+/// The obstacles near each cell of a uniform grid over the scene: a segment whose midpoint lies in
+/// a cell can only touch (within `reach`) the obstacles listed there.
+pub(crate) struct ObstacleGrid {
+    shapes: Vec<Shape>,
+    min: Vec2,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    /// CSR: obstacles of cell `c` are `items[starts[c]..starts[c + 1]]`.
+    starts: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl ObstacleGrid {
+    /// `reach`: the farthest a segment point can be from its midpoint plus the contact distance.
+    pub(crate) fn new(scene: &Scene, reach: f64) -> Self {
+        let size = scene.bounds.size();
+        let cell = (size.x.max(size.y) / 64.0).max(reach);
+        let nx = ((size.x / cell).ceil() as usize).max(1);
+        let ny = ((size.y / cell).ceil() as usize).max(1);
+        let min = scene.bounds.min;
+        let shapes: Vec<Shape> = scene.obstacles.iter().map(|o| o.shape).collect();
+        let mut starts = Vec::with_capacity(nx * ny + 1);
+        let mut items = Vec::new();
+        for cy in 0..ny {
+            for cx in 0..nx {
+                starts.push(items.len() as u32);
+                let lo = min + Vec2::new(cx as f64 * cell, cy as f64 * cell);
+                let hi = lo + Vec2::new(cell, cell);
+                for (k, s) in shapes.iter().enumerate() {
+                    let (a, b) = s.aabb();
+                    if a.x - reach <= hi.x && b.x + reach >= lo.x && a.y - reach <= hi.y && b.y + reach >= lo.y {
+                        items.push(k as u32);
+                    }
+                }
+            }
+        }
+        starts.push(items.len() as u32);
+        Self { shapes, min, cell, nx, ny, starts, items }
+    }
+
+    /// The obstacles that may be within `reach` of a segment with midpoint `p`.
+    pub(crate) fn near(&self, p: Vec2) -> impl Iterator<Item = &Shape> {
+        // `as usize` truncates and saturates (negative → 0), which is `floor` on the scene.
+        let cx = (((p.x - self.min.x) / self.cell) as usize).min(self.nx - 1);
+        let cy = (((p.y - self.min.y) / self.cell) as usize).min(self.ny - 1);
+        let c = cy * self.nx + cx;
+        self.items[self.starts[c] as usize..self.starts[c + 1] as usize].iter().map(|&k| &self.shapes[k as usize])
+    }
+}
+
+/// The point of segment `a`–`b` closest to `shape` (deepest inside it when they overlap): its
+/// parameter `t`, signed distance and the outward normal there.
+pub(crate) fn closest_on_segment(shape: &Shape, a: Vec2, b: Vec2) -> (f64, f64, Vec2) {
+    let at = |t: f64| {
+        let (d, n) = shape.sdf_grad(a.lerp(b, t), 0.0);
+        (t, d, n)
+    };
+    match *shape {
+        Shape::Circle { center, .. } => at(closest_param(a, b, center)),
+        // The distance to a convex set is convex along the segment; its minimum lies at an endpoint
+        // or at the segment point closest to a corner (a segment–edge minimum in the interior of
+        // both needs them parallel, where an endpoint is as close).
+        Shape::Box { center, half_extents: h } => {
+            let corners = [
+                center + Vec2::new(h.x, h.y),
+                center + Vec2::new(-h.x, h.y),
+                center + Vec2::new(h.x, -h.y),
+                center + Vec2::new(-h.x, -h.y),
+            ];
+            let mut best = at(0.0);
+            for t in std::iter::once(1.0).chain(corners.iter().map(|&c| closest_param(a, b, c))) {
+                let c = at(t);
+                if c.1 < best.1 {
+                    best = c;
+                }
+            }
+            best
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn closest_point_matches_the_exact_segment_distance() {
+        let shapes = [
+            Shape::Circle { center: Vec2::new(0.1, 0.2), radius: 0.1 },
+            Shape::Box { center: Vec2::new(-0.2, 0.1), half_extents: Vec2::new(0.1, 0.05) },
+        ];
+        let mut k = 0u64;
+        for s in &shapes {
+            for i in 0..400 {
+                k = k.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                let f = |shift: u32| ((k >> shift) & 0xffff) as f64 / 65535.0 * 0.8 - 0.4;
+                let a = Vec2::new(f(0), f(16));
+                let b = a + Vec2::new(f(32), f(48)) * 0.1;
+                let (t, d, _) = closest_on_segment(s, a, b);
+                let exact = s.segment_sdf(a, b, 0.0);
+                assert!((0.0..=1.0).contains(&t));
+                if exact >= 0.0 {
+                    assert!((d - exact).abs() < 1e-9, "case {i}: {d} vs {exact}");
+                } else {
+                    assert!(d < 0.0, "case {i}: an overlapping segment must report a point inside");
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,81 @@
+//! Simulating an executed path: the cable follows it, settles, and is checked against the model.
+
+use crate::{Agreement, Cable, CableConfig, TetherError, agreement};
+use serde::Serialize;
+use std::sync::Arc;
+use tmpd_geom::{Scene, Vec2};
+use tmpd_topo::{FreeSpace, TetherState};
+
+/// The outcome of one simulated path (or one step of a trial).
+#[derive(Clone, Debug, Serialize)]
+pub struct SimReport {
+    /// The settled cable's exact homotopy class equals the taut tether's.
+    pub agrees: bool,
+    /// Hausdorff distance between the settled cable and the taut tether (m).
+    pub hausdorff: f64,
+    /// Substeps simulated.
+    pub steps: u64,
+    /// Simulated time (s).
+    pub sim_time_s: f64,
+    /// Wall-clock time of the simulation (s).
+    pub wall_time_s: f64,
+    /// Whether the settle phase came to rest.
+    pub settled: bool,
+    /// Rest length paid out at the end (m), and the taut tether's length.
+    pub cable_length: f64,
+    /// Length of the taut tether (m).
+    pub taut_length: f64,
+    /// Smallest segment–obstacle distance seen during the whole run (m; ≥ 0: never inside).
+    pub min_clearance: f64,
+    /// Whether the winch ran out of cable.
+    pub length_limited: bool,
+    /// The settled cable, anchor → robot.
+    pub cable: Vec<[f64; 2]>,
+}
+
+/// Simulates the robot executing `path` (from the anchor `path[0]`), segment by segment
+/// (`breaks`: indices into `path` where the robot stops and the cable settles; the end always
+/// does). `frame(cable)` sees every substep (for animations). Returns one report per stop.
+pub fn simulate(
+    scene: &Scene,
+    path: &[Vec2],
+    breaks: &[usize],
+    cfg: &CableConfig,
+    frame: &mut dyn FnMut(&Cable),
+) -> Result<Vec<SimReport>, TetherError> {
+    let anchor = *path.first().ok_or(TetherError::EmptyPath)?;
+    let space = Arc::new(FreeSpace::new(scene).map_err(TetherError::Topology)?);
+    let mut tether = TetherState::new(space, anchor).map_err(TetherError::Topology)?;
+    let mut cable = Cable::new(scene, anchor, cfg)?;
+    let mut stops: Vec<usize> = breaks.iter().copied().filter(|&b| b > 0 && b < path.len() - 1).collect();
+    stops.push(path.len() - 1);
+    stops.sort_unstable();
+    stops.dedup();
+    let mut from = 0;
+    let mut reports = Vec::new();
+    for &to in &stops {
+        let t0 = std::time::Instant::now();
+        let (steps0, time0) = (cable.steps(), cable.time());
+        let part = &path[from..=to];
+        tether.extend(&part[1..]).map_err(TetherError::Topology)?;
+        cable.reset_min_clearance();
+        cable.follow(part, frame)?;
+        let settle = cable.settle(frame);
+        let Agreement { agrees, hausdorff } = agreement(cable.points(), &tether)?;
+        reports.push(SimReport {
+            agrees,
+            hausdorff,
+            steps: cable.steps() - steps0,
+            sim_time_s: cable.time() - time0,
+            wall_time_s: t0.elapsed().as_secs_f64(),
+            settled: settle.converged,
+            cable_length: cable.length(),
+            taut_length: tether.taut_length(),
+            min_clearance: cable.min_clearance(),
+            length_limited: cable.length_limited(),
+            cable: cable.points().iter().map(|p| [p.x, p.y]).collect(),
+        });
+        from = to;
+    }
+    Ok(reports)
+}
