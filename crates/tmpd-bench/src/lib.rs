@@ -6,6 +6,7 @@
 //! - [`report`]: the paper's metrics and tables.
 //! - [`figures`]: the paper's Fig. 4 and Fig. 5; [`render`]: pictures (plotters, SVG or PNG); [`io`]: file input and atomic output.
 //! - [`planners`]: the benchmarked planners by name.
+//! - [`tether`]: the physical cable replayed over trials (agreement with the tether model).
 
 pub mod figures;
 pub mod io;
@@ -14,6 +15,7 @@ pub mod planners;
 pub mod render;
 pub mod report;
 pub mod runner;
+pub mod tether;
 
 pub use lifelong::{LifelongConfig, StepRecord, TrialRecord, run_trial};
 pub use planners::PlannerKind;

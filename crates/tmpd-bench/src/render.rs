@@ -8,6 +8,7 @@ use std::path::Path;
 use tmpd_geom::{Scene, Shape, Vec2};
 
 /// Something drawn over the scene.
+#[derive(Clone)]
 pub enum Layer {
     /// A robot path, coloured by palette index; its start and end are marked.
     Path {
@@ -19,6 +20,11 @@ pub enum Layer {
     /// A taut tether (drawn thick, red).
     Taut {
         /// The polyline.
+        points: Vec<Vec2>,
+    },
+    /// A simulated cable (black).
+    Cable {
+        /// The particles, anchor to robot.
         points: Vec<Vec2>,
     },
     /// Candidate paths (thin, grey).
@@ -61,21 +67,61 @@ pub fn render_panels(panels: &[Panel], out: &Path) -> Result<()> {
     let size =
         (SIZE * panels.len().max(1) as u32, SIZE + if panels.iter().any(|p| !p.title.is_empty()) { 40 } else { 0 });
     write_atomic(out, |tmp| match ext.as_deref() {
-        Some("svg") => draw_all(SVGBackend::new(tmp, size).into_drawing_area(), panels),
-        Some("png") => draw_all(BitMapBackend::new(tmp, size).into_drawing_area(), panels),
+        Some("svg") => draw_all(SVGBackend::new(tmp, size).into_drawing_area(), panels, true),
+        // Bitmaps get no captions: plotters draws text only into SVG without a font feature.
+        Some("png") => draw_all(BitMapBackend::new(tmp, size).into_drawing_area(), panels, false),
         _ => bail!("unsupported picture format for {} (use .svg or .png)", out.display()),
     })
 }
 
-fn draw_all<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, panels: &[Panel]) -> Result<()>
+/// Renders frames as an animated `.gif` (`delay_ms` per frame, no captions), or as a strip of at most
+/// `STRIP` evenly spaced frames side by side in `.svg` / `.png` (atomically).
+pub fn render_animation(frames: &[Panel], out: &Path, delay_ms: u32) -> Result<()> {
+    const STRIP: usize = 6;
+    if frames.is_empty() {
+        bail!("no frames to draw into {}", out.display());
+    }
+    let ext = out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    if ext.as_deref() != Some("gif") {
+        let picked: Vec<usize> = if frames.len() <= STRIP {
+            (0..frames.len()).collect()
+        } else {
+            (0..STRIP).map(|k| k * (frames.len() - 1) / (STRIP - 1)).collect()
+        };
+        let strip: Vec<Panel> = picked
+            .into_iter()
+            .map(|i| Panel { title: frames[i].title.clone(), scene: frames[i].scene, layers: frames[i].layers.clone() })
+            .collect();
+        return render_panels(&strip, out);
+    }
+    // Bitmaps get no captions: plotters draws text only into SVG without a font feature.
+    let size = (SIZE / 2, SIZE / 2);
+    write_atomic(out, |tmp| {
+        let backend =
+            BitMapBackend::gif(tmp, size, delay_ms).map_err(|err| anyhow!("cannot start the GIF: {err:?}"))?;
+        let root = backend.into_drawing_area();
+        let e = |err: DrawingAreaErrorKind<_>| anyhow!("drawing failed: {err:?}");
+        for f in frames {
+            root.fill(&WHITE).map_err(e)?;
+            draw(root.clone(), f.scene, &f.layers)?;
+            root.present().map_err(e)?;
+        }
+        Ok(())
+    })
+}
+
+fn draw_all<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, panels: &[Panel], captions: bool) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
     let e = |err: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("drawing failed: {err:?}");
     root.fill(&WHITE).map_err(e)?;
     for (area, panel) in root.split_evenly((1, panels.len().max(1))).into_iter().zip(panels) {
-        let area =
-            if panel.title.is_empty() { area } else { area.titled(&panel.title, ("sans-serif", 28)).map_err(e)? };
+        let area = if panel.title.is_empty() || !captions {
+            area
+        } else {
+            area.titled(&panel.title, ("sans-serif", 28)).map_err(e)?
+        };
         draw(area, panel.scene, &panel.layers)?;
     }
     root.present().map_err(e)?;
@@ -137,6 +183,14 @@ where
                     .draw_series(
                         paths.iter().map(|p| PathElement::new(p.iter().map(|&q| xy(q)).collect::<Vec<_>>(), s)),
                     )
+                    .map_err(e)?;
+            }
+            Layer::Cable { points } => {
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        points.iter().map(|&p| xy(p)).collect::<Vec<_>>(),
+                        BLACK.stroke_width(2),
+                    )))
                     .map_err(e)?;
             }
             Layer::Taut { points } => {

@@ -36,7 +36,7 @@ fn mean_std(v: &[f64]) -> MeanStd {
     MeanStd { mean, std: (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt() }
 }
 
-fn with_median(v: &[f64]) -> MeanStdMedian {
+pub(crate) fn with_median(v: &[f64]) -> MeanStdMedian {
     let MeanStd { mean, std } = mean_std(v);
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);

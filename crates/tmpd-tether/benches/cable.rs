@@ -1,18 +1,24 @@
-//! Simulation speed: a cable of 200 particles (≈ 2 m paid out) dragged around a dense2d scene.
-//! Prints the real-time factor (simulated seconds per wall-clock second) and substeps per second.
+//! Simulation speed: a 200-particle cable, 2.2 m paid out, wrapped 1.25 turns around a post by the
+//! robot. Prints the real-time factor (simulated / wall-clock seconds) and substeps per second.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use std::f64::consts::PI;
 use std::hint::black_box;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use tmpd_geom::{Vec2, base_map, random_walk};
+use tmpd_geom::{Bounds, Obstacle, Scene, Vec2};
 use tmpd_tether::{CableConfig, simulate};
 
 fn bench(c: &mut Criterion) {
-    let scene = base_map("dense2d").expect("dense2d");
-    // A collision-free random walk among the obstacles of dense2d (seeded).
-    let mut rng = ChaCha8Rng::seed_from_u64(3);
-    let path = random_walk(&scene, &mut rng, Vec2::new(-0.9, -0.9), 80, 0.05, 0.05);
+    let scene = Scene {
+        bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
+        obstacles: vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)],
+        name: None,
+        source: None,
+    };
+    let mut path = vec![Vec2::new(-0.7, 0.0)];
+    path.extend((0..=200).map(|k| {
+        let a = PI - 2.5 * PI * k as f64 / 200.0;
+        Vec2::new(0.45 * a.cos(), 0.45 * a.sin())
+    }));
     let cfg = CableConfig::default();
     let r = simulate(&scene, &path, &[], &cfg, &mut |_| {}).expect("simulation");
     let r = &r[0];
@@ -30,7 +36,7 @@ fn bench(c: &mut Criterion) {
     );
     let mut g = c.benchmark_group("cable");
     g.sample_size(10);
-    g.bench_function("simulate_2m_200_particles", |b| {
+    g.bench_function("wrap_2m_200_particles", |b| {
         b.iter(|| simulate(black_box(&scene), &path, &[], &cfg, &mut |_| {}).expect("simulation"))
     });
     g.finish();

@@ -359,8 +359,8 @@ impl Chain {
             self.rhs[i] -= self.upper[i] * self.rhs[i + 1];
         }
         // Δx_j = w_j (d_{j−1} Δλ_{j−1} − d_j Δλ_j).
-        for j in 1..n - 1 {
-            x[j] = x[j] + (self.dir[j - 1] * self.rhs[j - 1] - self.dir[j] * self.rhs[j]) * inv_mass(j, n);
+        for (j, p) in x.iter_mut().enumerate().take(n - 1).skip(1) {
+            *p = *p + (self.dir[j - 1] * self.rhs[j - 1] - self.dir[j] * self.rhs[j]) * inv_mass(j, n);
         }
     }
 }

@@ -6,7 +6,12 @@ use tmpd_geom::{Bounds, Obstacle, Scene, Vec2};
 use tmpd_tether::{Cable, CableConfig, SimReport, TetherError, simulate};
 
 fn scene(obstacles: Vec<Obstacle>) -> Scene {
-    Scene { bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) }, obstacles, name: None, source: None }
+    Scene {
+        bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
+        obstacles,
+        name: None,
+        source: None,
+    }
 }
 
 /// From the anchor (−0.7, 0) onto a circle of radius 0.45 around the origin, `turns` turns
@@ -32,13 +37,25 @@ fn run(scene: &Scene, path: &[Vec2], cfg: &CableConfig) -> SimReport {
     let r = reports.pop().expect("one report");
     eprintln!(
         "agrees {} hausdorff {:.4} steps {} sim {:.2} s wall {:.3} s settled {} length {:.3} taut {:.3} clearance {:.4}",
-        r.agrees, r.hausdorff, r.steps, r.sim_time_s, r.wall_time_s, r.settled, r.cable_length, r.taut_length, r.min_clearance
+        r.agrees,
+        r.hausdorff,
+        r.steps,
+        r.sim_time_s,
+        r.wall_time_s,
+        r.settled,
+        r.cable_length,
+        r.taut_length,
+        r.min_clearance
     );
     r
 }
 
 fn winding_about_origin(points: &[[f64; 2]]) -> f64 {
-    points.windows(2).map(|w| (w[0][0] * w[1][1] - w[0][1] * w[1][0]).atan2(w[0][0] * w[1][0] + w[0][1] * w[1][1])).sum::<f64>() / (2.0 * PI)
+    points
+        .windows(2)
+        .map(|w| (w[0][0] * w[1][1] - w[0][1] * w[1][0]).atan2(w[0][0] * w[1][0] + w[0][1] * w[1][1]))
+        .sum::<f64>()
+        / (2.0 * PI)
 }
 
 #[test]

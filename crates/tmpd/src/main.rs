@@ -28,6 +28,8 @@ enum Command {
     Scene(commands::scene::Args),
     /// Winding numbers, taut tether and tangle test of a path.
     Topo(commands::topo::Args),
+    /// Simulate the physical cable along an executed path and check it against the tether model.
+    TetherSim(commands::tether_sim::Args),
     /// Train the diffusion model on an expert dataset.
     Train(commands::train::Args),
     /// Draw a scene, paths and their taut tethers to SVG or PNG.
@@ -44,6 +46,7 @@ fn main() -> ExitCode {
         Command::Scene(a) => commands::scene::run(a),
         Command::Topo(a) => commands::topo::run(a),
         Command::Train(a) => commands::train::run(a),
+        Command::TetherSim(a) => commands::tether_sim::run(a),
         Command::Plan(a) => commands::plan::run(a),
         Command::Render(a) => commands::render::run(a),
         Command::Bench(a) => commands::bench::run(a),

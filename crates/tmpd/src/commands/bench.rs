@@ -52,6 +52,10 @@ struct Common {
     /// Skip the figures.
     #[arg(long)]
     no_figures: bool,
+    /// Also drag a simulated cable along every trial's executed steps and report how often it
+    /// settles in the tether model's homotopy class (`tether.jsonl`, `results.json` "tether_sim").
+    #[arg(long)]
+    simulate_tether: bool,
 }
 
 #[derive(clap::Args)]
@@ -114,6 +118,19 @@ fn lifelong(c: &Common, default_planners: &str, cfg: LifelongConfig) -> Result<(
     let spec = spec(c, default_planners, cfg, None)?;
     let records = execute(&spec, &c.out, "trials")?;
     print!("{}", std::fs::read_to_string(c.out.join("table.md"))?);
+    if c.simulate_tether {
+        let bar = progress_bar("cable");
+        let summary =
+            tmpd_bench::tether::simulate_run(&records, &tmpd_tether::CableConfig::default(), &c.out, &|d, t| {
+                bar.set_length(t as u64);
+                bar.set_position(d as u64);
+            })?;
+        bar.finish_and_clear();
+        println!(
+            "\nphysical tether (cable simulation) vs the tether model:\n{}",
+            tmpd_bench::tether::table_md(&summary)
+        );
+    }
     if !c.no_figures {
         let trial = 0;
         let fig5 = c.out.join("planners.svg");
