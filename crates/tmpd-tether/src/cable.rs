@@ -50,11 +50,12 @@ impl Cable {
             return Err(TetherError::Blocked { what: "the anchor", point: anchor });
         }
         let n = cfg.particles;
-        // The longest a segment gets, plus the contact distance, plus a margin for stretch.
-        let reach = 0.5 * 1.1 * cfg.max_length / (n - 1) as f64 + cfg.radius + cfg.max_move;
+        // Segments up to twice the longest rest length use the grid; longer ones (pulled hard)
+        // are checked against every obstacle.
+        let max_segment = 2.0 * cfg.max_length / (n - 1) as f64;
         let x = vec![anchor; n];
         Ok(Self {
-            grid: ObstacleGrid::new(scene, reach),
+            grid: ObstacleGrid::new(scene, max_segment, cfg.radius + cfg.max_move),
             bounds: scene.bounds,
             v: vec![Vec2::default(); n],
             prev: x.clone(),
@@ -120,8 +121,7 @@ impl Cable {
         self.x
             .windows(2)
             .map(|w| {
-                let m = w[0].lerp(w[1], 0.5);
-                self.grid.near(m).map(|s| closest_on_segment(s, w[0], w[1]).1).fold(f64::INFINITY, f64::min)
+                self.grid.near(w[0], w[1]).map(|s| closest_on_segment(s, w[0], w[1]).1).fold(f64::INFINITY, f64::min)
             })
             .fold(f64::INFINITY, f64::min)
     }
@@ -226,6 +226,8 @@ impl Cable {
         let rest = self.length / (n - 1) as f64;
         let alpha = cfg.compliance / (h * h);
         let bending = cfg.bending_compliance.map(|c| c / (h * h));
+        let r = Vec2::new(cfg.radius, cfg.radius);
+        let (lo, hi) = (self.bounds.min + r, self.bounds.max - r);
         for _ in 0..cfg.iterations {
             self.chain.solve(&mut self.x, rest, alpha);
             if let Some(alpha) = bending {
@@ -233,18 +235,18 @@ impl Cable {
                     bend(&mut self.x, i, i + 2, 2.0 * rest, alpha);
                 }
             }
+            // No particle moves more than `max_move` in a substep before the contacts (so no
+            // segment point does): a segment that ended the last substep `radius` clear of an
+            // obstacle is at most `max_move < radius` into it, and its contact pushes it back out
+            // on the side it came from. Contacts themselves are not clamped (they only push out).
+            let max_move = self.cfg.max_move;
+            for (p, &q) in self.x[1..n - 1].iter_mut().zip(&self.prev[1..n - 1]) {
+                let d = *p - q;
+                let len = len(d);
+                let moved = if len > max_move { q + d * (max_move / len) } else { *p };
+                *p = Vec2::new(moved.x.clamp(lo.x, hi.x), moved.y.clamp(lo.y, hi.y));
+            }
             self.contacts();
-        }
-        // No particle moves more than `max_move` in a substep (so no segment point does): a
-        // segment that ended the last substep `radius` clear of an obstacle stays outside it.
-        let r = Vec2::new(self.cfg.radius, self.cfg.radius);
-        let (lo, hi) = (self.bounds.min + r, self.bounds.max - r);
-        let max_move = self.cfg.max_move;
-        for (p, &q) in self.x[1..n - 1].iter_mut().zip(&self.prev[1..n - 1]) {
-            let d = *p - q;
-            let len = len(d);
-            let moved = if len > max_move { q + d * (max_move / len) } else { *p };
-            *p = Vec2::new(moved.x.clamp(lo.x, hi.x), moved.y.clamp(lo.y, hi.y));
         }
         self.stretch = self.x.windows(2).map(|w| len(w[1] - w[0])).sum::<f64>() / self.length - 1.0;
         if self.cfg.track_clearance {
@@ -265,7 +267,7 @@ impl Cable {
         for i in 0..n - 1 {
             let (a, b) = (self.x[i], self.x[i + 1]);
             let (wa, wb) = (inv_mass(i, n), inv_mass(i + 1, n));
-            for s in self.grid.near(a.lerp(b, 0.5)) {
+            for s in self.grid.near(a, b) {
                 let (t, d, normal) = closest_on_segment(s, a, b);
                 let c = d - radius;
                 let denom = wa * (1.0 - t) * (1.0 - t) + wb * t * t;

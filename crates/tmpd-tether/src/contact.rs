@@ -3,10 +3,14 @@
 use tmpd_geom::query::closest_param;
 use tmpd_geom::{Scene, Shape, Vec2};
 
-/// The obstacles near each cell of a uniform grid over the scene: a segment whose midpoint lies in
-/// a cell can only touch (within `reach`) the obstacles listed there.
+/// The obstacles near each cell of a uniform grid over the scene: a segment no longer than
+/// `max_segment` whose midpoint lies in a cell can only come within `contact` of the obstacles
+/// listed there. Longer segments (a cable pulled hard) are checked against every obstacle.
 pub(crate) struct ObstacleGrid {
     shapes: Vec<Shape>,
+    /// Every obstacle index (for long segments).
+    all: Vec<u32>,
+    max_segment: f64,
     min: Vec2,
     cell: f64,
     nx: usize,
@@ -17,8 +21,9 @@ pub(crate) struct ObstacleGrid {
 }
 
 impl ObstacleGrid {
-    /// `reach`: the farthest a segment point can be from its midpoint plus the contact distance.
-    pub(crate) fn new(scene: &Scene, reach: f64) -> Self {
+    /// `contact`: the distance within which obstacles matter.
+    pub(crate) fn new(scene: &Scene, max_segment: f64, contact: f64) -> Self {
+        let reach = 0.5 * max_segment + contact;
         let size = scene.bounds.size();
         let cell = (size.x.max(size.y) / 64.0).max(reach);
         let nx = ((size.x / cell).ceil() as usize).max(1);
@@ -41,16 +46,22 @@ impl ObstacleGrid {
             }
         }
         starts.push(items.len() as u32);
-        Self { shapes, min, cell, nx, ny, starts, items }
+        Self { all: (0..shapes.len() as u32).collect(), shapes, max_segment, min, cell, nx, ny, starts, items }
     }
 
-    /// The obstacles that may be within `reach` of a segment with midpoint `p`.
-    pub(crate) fn near(&self, p: Vec2) -> impl Iterator<Item = &Shape> {
-        // `as usize` truncates and saturates (negative → 0), which is `floor` on the scene.
-        let cx = (((p.x - self.min.x) / self.cell) as usize).min(self.nx - 1);
-        let cy = (((p.y - self.min.y) / self.cell) as usize).min(self.ny - 1);
-        let c = cy * self.nx + cx;
-        self.items[self.starts[c] as usize..self.starts[c + 1] as usize].iter().map(|&k| &self.shapes[k as usize])
+    /// The obstacles that may come within `contact` of the segment `a`–`b`.
+    pub(crate) fn near(&self, a: Vec2, b: Vec2) -> impl Iterator<Item = &Shape> {
+        let ids: &[u32] = if (b - a).norm2() > self.max_segment * self.max_segment {
+            &self.all
+        } else {
+            let p = a.lerp(b, 0.5);
+            // `as usize` truncates and saturates (negative → 0), which is `floor` on the scene.
+            let cx = (((p.x - self.min.x) / self.cell) as usize).min(self.nx - 1);
+            let cy = (((p.y - self.min.y) / self.cell) as usize).min(self.ny - 1);
+            let c = cy * self.nx + cx;
+            &self.items[self.starts[c] as usize..self.starts[c + 1] as usize]
+        };
+        ids.iter().map(|&k| &self.shapes[k as usize])
     }
 }
 
