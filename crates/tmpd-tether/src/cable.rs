@@ -126,9 +126,9 @@ impl Cable {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// How fast the winch pays out or reels in (m/s): at least 1.5× the robot speed, so it keeps up.
+    /// How fast the winch pays out or reels in (m/s): at least the robot speed, so it keeps up.
     fn winch_speed(&self) -> f64 {
-        self.cfg.winch_speed.max(1.5 * self.cfg.speed)
+        self.cfg.winch_speed.max(self.cfg.speed)
     }
 
     /// Substep length: neither the robot nor the winch moves the cable more than `max_move`.

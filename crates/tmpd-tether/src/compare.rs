@@ -3,7 +3,7 @@
 use crate::TetherError;
 use serde::{Deserialize, Serialize};
 use tmpd_geom::Vec2;
-use tmpd_geom::query::point_segment_distance;
+use tmpd_geom::query::closest_param;
 use tmpd_topo::TetherState;
 
 /// The cable checked against a [`TetherState`].
@@ -29,11 +29,15 @@ pub fn hausdorff(a: &[Vec2], b: &[Vec2]) -> f64 {
 
 fn directed(a: &[Vec2], b: &[Vec2]) -> f64 {
     const STEP: f64 = 1e-3;
+    // Squared distances, one `sqrt` per sample (libm's `hypot` behind `Vec2::norm` is slow).
     let dist = |p: Vec2| -> f64 {
         if b.len() == 1 {
-            return p.dist(b[0]);
+            return (p - b[0]).norm2().sqrt();
         }
-        b.windows(2).map(|w| point_segment_distance(p, w[0], w[1])).fold(f64::INFINITY, f64::min)
+        b.windows(2)
+            .map(|w| (p - w[0].lerp(w[1], closest_param(w[0], w[1], p))).norm2())
+            .fold(f64::INFINITY, f64::min)
+            .sqrt()
     };
     let mut worst = a.first().map_or(0.0, |&p| dist(p));
     for w in a.windows(2) {

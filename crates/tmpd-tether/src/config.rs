@@ -35,7 +35,7 @@ pub struct CableConfig {
     pub max_length: f64,
     /// Stretch the winch holds (polyline length / rest length − 1): a gently taut cable.
     pub target_stretch: f64,
-    /// Top winch speed (m/s; at least 1.5× `speed` is used, so it keeps up with the robot).
+    /// Top winch speed (m/s; at least `speed` is used, so it keeps up with the robot).
     pub winch_speed: f64,
     /// Fraction of the stretch error the winch corrects per substep: it changes the length by
     /// `relaxation · (stretch − target) · length` (within its top speed), paying out when the
@@ -60,23 +60,23 @@ impl Default for CableConfig {
         Self {
             particles: 200,
             radius: 0.004,
-            compliance: 4e-7,
+            compliance: 9e-7,
             iterations: 2,
             bending_compliance: None,
             damping: 5.0,
             speed: 0.5,
             max_move: 0.003,
-            max_substep: 1.0 / 240.0,
+            max_substep: 1.0 / 160.0,
             initial_length: 0.01,
             min_length: 0.01,
             max_length: 8.0,
             target_stretch: 5e-3,
-            winch_speed: 0.75,
+            winch_speed: 0.5,
             winch_relaxation: 0.3,
             track_clearance: true,
             settle_time: 20.0,
             settle_speed: 2e-3,
-            settle_window: 0.25,
+            settle_window: 0.5,
             settle_stretch: 1e-3,
         }
     }
