@@ -264,29 +264,36 @@ impl Trainer {
         let loss = self.loss(&self.net, &x, &t, &eps)?;
         let grads = loss.backward()?;
         let vars = named(&self.vars)?;
-        let mut sq = 0f64;
-        for (_, v) in &vars {
-            if let Some(g) = grads.get(v) {
-                sq += g.sqr()?.sum_all()?.to_scalar::<f32>()? as f64;
-            }
-        }
-        let scale = if sq.sqrt() > self.cfg.clip { self.cfg.clip / sq.sqrt() } else { 1.0 };
+        // Clipping, Adam and EMA as plain loops over the values: as candle ops they were ~10 small
+        // tensor ops per parameter tensor (148 of them), ~90 ms of a 450 ms step.
+        let flat = |t: &Tensor| t.flatten_all()?.to_vec1::<f32>();
+        let gs: Vec<Option<Vec<f32>>> =
+            vars.iter().map(|(_, v)| grads.get(v).map(flat).transpose()).collect::<Result<_>>()?;
+        let sq: f64 = gs.iter().flatten().flat_map(|g| g.iter()).map(|&x| (x as f64) * (x as f64)).sum();
+        let scale = if sq.sqrt() > self.cfg.clip { (self.cfg.clip / sq.sqrt()) as f32 } else { 1.0 };
         self.adam.t += 1;
-        let (b1, b2, e) = (0.9f64, 0.999f64, 1e-8f64);
+        let (b1, b2, e) = (0.9f32, 0.999f32, 1e-8f32);
         let (c1, c2) = (1.0 - b1.powi(self.adam.t as i32), 1.0 - b2.powi(self.adam.t as i32));
-        for (name, v) in &vars {
-            let Some(g) = grads.get(v) else { continue };
-            // Detached: a kept tensor must not hold on to this step's graph.
-            let g = (g.detach() * scale)?;
-            let m = ((&self.adam.m[name] * b1)? + (&g * (1.0 - b1))?)?.detach();
-            let s = ((&self.adam.v[name] * b2)? + (g.sqr()? * (1.0 - b2))?)?.detach();
-            let update = ((&m / c1)? / ((&s / c2)?.sqrt()? + e)?)?;
-            v.set(&(v.as_tensor() - (update * self.cfg.lr)?)?)?;
-            self.adam.m.insert(name.clone(), m);
-            self.adam.v.insert(name.clone(), s);
-        }
-        for ((_, ev), (_, v)) in named(&self.ema)?.iter().zip(vars.iter()) {
-            ev.set(&((ev.as_tensor() * self.cfg.ema)? + (v.as_tensor() * (1.0 - self.cfg.ema))?)?)?;
+        let (lr, ema) = (self.cfg.lr as f32, self.cfg.ema as f32);
+        let emas = named(&self.ema)?;
+        for (((name, v), g), (_, ev)) in vars.iter().zip(&gs).zip(&emas) {
+            let (mut p, mut pe) = (flat(v.as_tensor())?, flat(ev.as_tensor())?);
+            if let Some(g) = g {
+                let (mut m, mut s) = (flat(&self.adam.m[name])?, flat(&self.adam.v[name])?);
+                for i in 0..p.len() {
+                    let gi = g[i] * scale;
+                    m[i] = b1 * m[i] + (1.0 - b1) * gi;
+                    s[i] = b2 * s[i] + (1.0 - b2) * gi * gi;
+                    p[i] -= lr * (m[i] / c1) / ((s[i] / c2).sqrt() + e);
+                }
+                self.adam.m.insert(name.clone(), Tensor::from_vec(m, v.dims(), &self.device)?);
+                self.adam.v.insert(name.clone(), Tensor::from_vec(s, v.dims(), &self.device)?);
+            }
+            for (x, &y) in pe.iter_mut().zip(&p) {
+                *x = ema * *x + (1.0 - ema) * y;
+            }
+            v.set(&Tensor::from_vec(p, v.dims(), &self.device)?)?;
+            ev.set(&Tensor::from_vec(pe, v.dims(), &self.device)?)?;
         }
         self.step += 1;
         loss.to_scalar::<f32>()
