@@ -9,3 +9,27 @@ pub mod scene;
 pub mod tether_sim;
 pub mod topo;
 pub mod train;
+
+/// `--scene SCENE --path PATH`: a scene and an executed path in it (anchor first).
+#[derive(clap::Args)]
+pub struct SceneAndPath {
+    /// Scene JSON file.
+    #[arg(long)]
+    pub scene: std::path::PathBuf,
+    /// Path JSON file `{"points": [[x, y], ...]}`, anchor first.
+    #[arg(long)]
+    pub path: std::path::PathBuf,
+}
+
+impl SceneAndPath {
+    /// Reads both files and checks the path is collision-free in the scene (to the tether model's
+    /// chord tolerance); errors name the file.
+    pub fn read(&self) -> anyhow::Result<(tmpd_geom::Scene, Vec<tmpd_geom::Vec2>)> {
+        use anyhow::Context;
+        let s = tmpd_bench::io::read_scene(&self.scene)?;
+        let p = tmpd_bench::io::read_path(&self.path)?;
+        s.check_path(&p, 0.0, tmpd_topo::PATH_TOLERANCE)
+            .with_context(|| format!("path file {} is not collision-free", self.path.display()))?;
+        Ok((s, p))
+    }
+}

@@ -4,20 +4,14 @@
 use anyhow::{Context, Result};
 use serde_json::json;
 use std::path::PathBuf;
-use tmpd_bench::io::{read_path, read_scene};
 use tmpd_bench::render::{Layer, Panel, render_animation};
 use tmpd_tether::{CableConfig, simulate};
-use tmpd_topo::PATH_TOLERANCE;
 
 /// Arguments of `tmpd tether-sim`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Scene JSON file.
-    #[arg(long)]
-    scene: PathBuf,
-    /// Executed path JSON file `{"points": [[x, y], ...]}`, anchor first.
-    #[arg(long)]
-    path: PathBuf,
+    #[command(flatten)]
+    input: super::SceneAndPath,
     /// Animation of the cable: `.gif`, or `.svg` / `.png` for a strip of frames.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -38,11 +32,7 @@ const MAX_FRAMES: usize = 150;
 
 /// Runs `tmpd tether-sim`.
 pub fn run(a: Args) -> Result<()> {
-    let scene = read_scene(&a.scene)?;
-    let path = read_path(&a.path)?;
-    scene
-        .check_path(&path, 0.0, PATH_TOLERANCE)
-        .with_context(|| format!("path file {} is not collision-free", a.path.display()))?;
+    let (scene, path) = a.input.read()?;
     let mut cfg: CableConfig = match &a.config {
         Some(p) => {
             let text =
@@ -66,7 +56,7 @@ pub fn run(a: Args) -> Result<()> {
     };
     let t0 = std::time::Instant::now();
     let reports = simulate(&scene, &path, &[], &cfg, &mut record)
-        .with_context(|| format!("simulating the cable along {}", a.path.display()))?;
+        .with_context(|| format!("simulating the cable along {}", a.input.path.display()))?;
     let wall = t0.elapsed().as_secs_f64();
     let r = reports.last().context("no simulated step")?;
     if let Some(out) = &a.out {

@@ -2,21 +2,15 @@
 
 use anyhow::{Context, Result};
 use serde_json::json;
-use std::path::PathBuf;
 use std::sync::Arc;
-use tmpd_bench::io::{read_path, read_scene};
 use tmpd_geom::polyline_length;
-use tmpd_topo::{Barrier, DEFAULT_THRESHOLD, FreeSpace, PATH_TOLERANCE, TetherState, max_abs, winding_vector};
+use tmpd_topo::{Barrier, DEFAULT_THRESHOLD, FreeSpace, TetherState, max_abs, winding_vector};
 
 /// Arguments of `tmpd topo`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Scene JSON file.
-    #[arg(long)]
-    scene: PathBuf,
-    /// Path JSON file `{"points": [[x, y], ...]}`, anchor first.
-    #[arg(long)]
-    path: PathBuf,
+    #[command(flatten)]
+    input: super::SceneAndPath,
     /// Tangle threshold W_th.
     #[arg(long, default_value_t = DEFAULT_THRESHOLD)]
     threshold: f64,
@@ -24,14 +18,10 @@ pub struct Args {
 
 /// Runs `tmpd topo`.
 pub fn run(a: Args) -> Result<()> {
-    let scene = read_scene(&a.scene)?;
-    let path = read_path(&a.path)?;
-    scene
-        .check_path(&path, 0.0, PATH_TOLERANCE)
-        .with_context(|| format!("path file {} is not collision-free", a.path.display()))?;
-    let space = Arc::new(FreeSpace::new(&scene).with_context(|| format!("scene file {}", a.scene.display()))?);
-    let tether =
-        TetherState::from_path(space.clone(), &path).with_context(|| format!("path file {}", a.path.display()))?;
+    let (scene, path) = a.input.read()?;
+    let space = Arc::new(FreeSpace::new(&scene).with_context(|| format!("scene file {}", a.input.scene.display()))?);
+    let tether = TetherState::from_path(space.clone(), &path)
+        .with_context(|| format!("path file {}", a.input.path.display()))?;
     let taut = tether.taut();
     let winding = winding_vector(&path, space.centers());
     let taut_winding = winding_vector(&taut, space.centers());
