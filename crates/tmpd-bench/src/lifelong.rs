@@ -7,9 +7,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
-use tmpd_geom::{
-    Scene, SceneGenConfig, TrialConfig, Vec2, base_map, derive_seed, polyline_length, random_scene, sample_trial,
-};
+use tmpd_geom::{Scene, SceneGenConfig, TrialConfig, Vec2, base_map, derive_seed, random_scene, sample_trial};
 use tmpd_plan::{PlanRequest, Planner, StopCondition};
 use tmpd_topo::{Barrier, DEFAULT_THRESHOLD, FreeSpace, TetherState};
 
@@ -110,27 +108,6 @@ fn xy(p: Vec2) -> [f64; 2] {
 /// The path as points.
 pub fn points(path: &[[f64; 2]]) -> Vec<Vec2> {
     path.iter().map(|p| Vec2::new(p[0], p[1])).collect()
-}
-
-/// `n` points evenly spaced by arc length along a polyline.
-pub fn resample(path: &[Vec2], n: usize) -> Vec<Vec2> {
-    let total = polyline_length(path);
-    if path.len() < 2 || total == 0.0 || n < 2 {
-        return vec![*path.first().unwrap_or(&Vec2::default()); n.max(1)];
-    }
-    let mut out = Vec::with_capacity(n);
-    let (mut seg, mut done) = (0, 0.0);
-    for k in 0..n {
-        let target = total * k as f64 / (n - 1) as f64;
-        while seg + 2 < path.len() && done + path[seg].dist(path[seg + 1]) < target {
-            done += path[seg].dist(path[seg + 1]);
-            seg += 1;
-        }
-        let len = path[seg].dist(path[seg + 1]);
-        let t = if len > 0.0 { ((target - done) / len).clamp(0.0, 1.0) } else { 0.0 };
-        out.push(path[seg].lerp(path[seg + 1], t));
-    }
-    out
 }
 
 /// Runs trial `i` with one planner; `observe(step, planner, tether before the step)` sees each

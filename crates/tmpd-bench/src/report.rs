@@ -1,11 +1,11 @@
 //! Metrics over trial records (paper Sec. V-A, "Evaluation Metrics") and the tables.
 
-use crate::lifelong::{TrialRecord, points, resample};
+use crate::lifelong::{TrialRecord, points};
 use crate::planners::PlannerKind;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use tmpd_diffusion::smoothness;
-use tmpd_geom::polyline_length;
+use tmpd_geom::{polyline_length, resample_polyline};
 
 /// Mean and standard deviation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -78,7 +78,7 @@ pub fn summarize(records: &[&TrialRecord], smoothness_points: usize) -> PlannerS
     let paths: Vec<Vec<tmpd_geom::Vec2>> =
         reached.iter().flat_map(|r| r.steps.iter().map(|s| points(&s.path))).collect();
     let lengths: Vec<f64> = paths.iter().map(|p| polyline_length(p)).collect();
-    let smooth: Vec<f64> = paths.iter().map(|p| smoothness(&resample(p, smoothness_points))).collect();
+    let smooth: Vec<f64> = paths.iter().map(|p| smoothness(&resample_polyline(p, smoothness_points))).collect();
     let energies: Vec<f64> = reached.iter().map(|r| r.topo_energy).collect();
     let last_w: Vec<f64> = reached.iter().filter_map(|r| r.steps.last().map(|s| s.max_abs_winding)).collect();
     PlannerSummary {

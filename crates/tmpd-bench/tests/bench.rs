@@ -1,10 +1,10 @@
 //! Metrics, resume and determinism of the benchmark runner (with the fast tether-blind RRT).
 #![allow(clippy::unwrap_used, missing_docs)]
 
-use tmpd_bench::lifelong::{StepRecord, TrialRecord, resample};
+use tmpd_bench::lifelong::{StepRecord, TrialRecord};
 use tmpd_bench::report::summarize;
 use tmpd_bench::{LifelongConfig, PlannerKind, RunSpec, run};
-use tmpd_geom::Vec2;
+use tmpd_geom::{Vec2, resample_polyline};
 
 fn step(path: Vec<[f64; 2]>, time_s: f64, reached: bool, tangle_free: bool) -> StepRecord {
     StepRecord { path, time_s, reached, collision_free: true, tangle_free, max_abs_winding: 0.1, error: None }
@@ -43,7 +43,7 @@ fn metrics_follow_their_definitions() {
     assert!((m.path_length.mean - 4.0 / 3.0).abs() < 1e-12);
     // Straight steps are perfectly smooth; the corner is not.
     assert!(m.smoothness.mean > 0.0);
-    let r = resample(&[Vec2::new(0.0, 0.0), Vec2::new(3.0, 0.0)], 4);
+    let r = resample_polyline(&[Vec2::new(0.0, 0.0), Vec2::new(3.0, 0.0)], 4);
     assert!(r.iter().enumerate().all(|(i, p)| (p.x - i as f64).abs() < 1e-12 && p.y == 0.0));
 }
 

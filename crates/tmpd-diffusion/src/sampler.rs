@@ -10,7 +10,7 @@ use crate::guidance::{CostConfig, guidance_gradient};
 use crate::{DiffusionError, NoiseSchedule, Normalizer};
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
-use tmpd_geom::{Scene, Vec2};
+use tmpd_geom::{Scene, Vec2, resample_polyline};
 
 /// The network as the sampler sees it: predicts the noise of a batch.
 pub trait Denoiser {
@@ -34,6 +34,11 @@ pub struct SamplerConfig {
     pub guide_steps: usize,
     /// Noise-free refinements at t = 0 after the T steps (MPD 5; TMPD 10).
     pub final_steps: usize,
+    /// Ours, not the paper's: a sample that still collides is resampled evenly by arc length (the
+    /// network bunches waypoints mid-path and leaves long end segments that cut corners) and gets
+    /// up to this many more cost-gradient steps, without the network, until it is collision-free.
+    /// 0 = the paper's schedules exactly.
+    pub repair_steps: usize,
     /// Guidance costs.
     pub costs: CostConfig,
 }
@@ -47,6 +52,7 @@ impl SamplerConfig {
             guide_fraction: 7.0 / 25.0,
             guide_steps: 5,
             final_steps: 5,
+            repair_steps: 50,
             costs: CostConfig::default(),
         }
     }
@@ -58,6 +64,7 @@ impl SamplerConfig {
             guide_fraction: 0.1,
             guide_steps: 10,
             final_steps: 10,
+            repair_steps: 50,
             costs: CostConfig::default(),
         }
     }
@@ -166,7 +173,30 @@ pub fn sample(
                 (0..h).map(|j| norm.unnormalize([x[(i * h + j) * 2], x[(i * h + j) * 2 + 1]])).collect();
             tr[0] = req.start;
             tr[h - 1] = req.goal;
+            repair(req, cfg, &mut tr);
             tr
         })
         .collect())
+}
+
+/// [`SamplerConfig::repair_steps`]: even arc-length spacing, then cost-gradient steps (world
+/// space, the guidance's own step) until the trajectory is collision-free.
+fn repair(req: &SampleRequest, cfg: &SamplerConfig, tr: &mut Vec<Vec2>) {
+    let free = |tr: &[Vec2]| tr.windows(2).all(|w| req.scene.segment_is_free(w[0], w[1], req.robot_radius));
+    if cfg.repair_steps == 0 || free(tr) {
+        return;
+    }
+    let n = tr.len();
+    *tr = resample_polyline(tr, n);
+    (tr[0], tr[n - 1]) = (req.start, req.goal);
+    let mut grad = vec![Vec2::default(); tr.len()];
+    for _ in 0..cfg.repair_steps {
+        guidance_gradient(req.scene, req.robot_radius, &cfg.costs, tr, &mut grad);
+        for (q, g) in tr.iter_mut().zip(&grad) {
+            *q = *q - *g;
+        }
+        if free(tr) {
+            return;
+        }
+    }
 }

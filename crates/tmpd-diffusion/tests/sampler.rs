@@ -128,6 +128,8 @@ fn guidance_pushes_samples_out_of_unseen_obstacles() {
     let clearance = |t: &[Vec2]| t.iter().map(|p| scene.sdf(*p, 0.05).0).fold(f64::INFINITY, f64::min);
     assert!(clearance(&straight) < -0.1);
     for cfg in [SamplerConfig::mpd(), SamplerConfig::tmpd()] {
+        // The guidance alone (the repair is tested below).
+        let cfg = SamplerConfig { repair_steps: 0, ..cfg };
         let free = sample(
             &oracle,
             &oracle.schedule,
@@ -143,6 +145,29 @@ fn guidance_pushes_samples_out_of_unseen_obstacles() {
         // Same seed, same samples.
         let again = sample(&oracle, &oracle.schedule, &norm, &req, &cfg, &mut ChaCha8Rng::seed_from_u64(2)).unwrap();
         assert_eq!(again, guided);
+    }
+}
+
+#[test]
+fn the_repair_makes_colliding_samples_collision_free() {
+    let straight = arc(64, 0.0);
+    let (oracle, norm) = setup(std::slice::from_ref(&straight));
+    let oracle = Gaussian { mean: oracle.modes[0].clone(), s: 0.1, schedule: oracle.schedule };
+    let mut scene = empty_scene();
+    scene.obstacles.push(Obstacle::circle(Vec2::new(0.0, 0.0), 0.1));
+    let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: straight[0], goal: straight[63] };
+    let is_free = |t: &[Vec2]| t.windows(2).all(|w| scene.segment_is_free(w[0], w[1], 0.05));
+    let unguided = SamplerConfig { guide_fraction: 0.0, final_steps: 0, ..SamplerConfig::mpd() };
+    let count = |cfg: &SamplerConfig| {
+        let s = sample(&oracle, &oracle.schedule, &norm, &req, cfg, &mut ChaCha8Rng::seed_from_u64(4)).unwrap();
+        (s.iter().filter(|t| is_free(t)).count(), s)
+    };
+    let (before, _) = count(&SamplerConfig { repair_steps: 0, ..unguided.clone() });
+    let (after, repaired) = count(&SamplerConfig { repair_steps: 200, ..unguided });
+    assert_eq!(before, 0, "the oracle's samples all cross the obstacle");
+    assert!(after >= repaired.len() / 2, "{after} of {} repaired", repaired.len());
+    for t in &repaired {
+        assert_eq!((t[0], t[63]), (straight[0], straight[63]), "the endpoints stay put");
     }
 }
 

@@ -95,3 +95,24 @@ impl Neg for Vec2 {
 pub fn polyline_length(points: &[Vec2]) -> f64 {
     points.windows(2).map(|w| w[0].dist(w[1])).sum()
 }
+
+/// `n` points evenly spaced by arc length along a polyline.
+pub fn resample_polyline(path: &[Vec2], n: usize) -> Vec<Vec2> {
+    let total = polyline_length(path);
+    if path.len() < 2 || total == 0.0 || n < 2 {
+        return vec![*path.first().unwrap_or(&Vec2::default()); n.max(1)];
+    }
+    let mut out = Vec::with_capacity(n);
+    let (mut seg, mut done) = (0, 0.0);
+    for k in 0..n {
+        let target = total * k as f64 / (n - 1) as f64;
+        while seg + 2 < path.len() && done + path[seg].dist(path[seg + 1]) < target {
+            done += path[seg].dist(path[seg + 1]);
+            seg += 1;
+        }
+        let len = path[seg].dist(path[seg + 1]);
+        let t = if len > 0.0 { ((target - done) / len).clamp(0.0, 1.0) } else { 0.0 };
+        out.push(path[seg].lerp(path[seg + 1], t));
+    }
+    out
+}
