@@ -117,13 +117,20 @@ impl Denoiser for Gaussian {
     }
 }
 
-#[test]
-fn guidance_pushes_samples_out_of_unseen_obstacles() {
+/// A Gaussian denoiser around a straight path, and a scene with a circle across that path (one the
+/// "model" never saw).
+fn straight_through_a_circle() -> (Vec<Vec2>, Gaussian, Normalizer, Scene) {
     let straight = arc(64, 0.0);
     let (oracle, norm) = setup(std::slice::from_ref(&straight));
     let oracle = Gaussian { mean: oracle.modes[0].clone(), s: 0.1, schedule: oracle.schedule };
     let mut scene = empty_scene();
     scene.obstacles.push(Obstacle::circle(Vec2::new(0.0, 0.0), 0.1));
+    (straight, oracle, norm, scene)
+}
+
+#[test]
+fn guidance_pushes_samples_out_of_unseen_obstacles() {
+    let (straight, oracle, norm, scene) = straight_through_a_circle();
     let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: straight[0], goal: straight[63] };
     let clearance = |t: &[Vec2]| t.iter().map(|p| scene.sdf(*p, 0.05).0).fold(f64::INFINITY, f64::min);
     assert!(clearance(&straight) < -0.1);
@@ -150,11 +157,7 @@ fn guidance_pushes_samples_out_of_unseen_obstacles() {
 
 #[test]
 fn the_repair_makes_colliding_samples_collision_free() {
-    let straight = arc(64, 0.0);
-    let (oracle, norm) = setup(std::slice::from_ref(&straight));
-    let oracle = Gaussian { mean: oracle.modes[0].clone(), s: 0.1, schedule: oracle.schedule };
-    let mut scene = empty_scene();
-    scene.obstacles.push(Obstacle::circle(Vec2::new(0.0, 0.0), 0.1));
+    let (straight, oracle, norm, scene) = straight_through_a_circle();
     let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: straight[0], goal: straight[63] };
     let is_free = |t: &[Vec2]| t.windows(2).all(|w| scene.segment_is_free(w[0], w[1], 0.05));
     let unguided = SamplerConfig { guide_fraction: 0.0, final_steps: 0, ..SamplerConfig::mpd() };
