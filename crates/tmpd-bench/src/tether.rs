@@ -25,7 +25,7 @@ pub struct TetherStep {
     pub settled: bool,
     /// Smallest segment–obstacle distance during the step (m; ≥ 0: no tunnelling).
     pub min_clearance: f64,
-    /// Substeps, simulated and wall-clock seconds.
+    /// Substeps simulated.
     pub steps: u64,
     /// Simulated seconds.
     pub sim_time_s: f64,

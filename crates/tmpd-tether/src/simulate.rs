@@ -21,7 +21,7 @@ pub struct SimReport {
     pub wall_time_s: f64,
     /// Whether the settle phase came to rest.
     pub settled: bool,
-    /// Rest length paid out at the end (m), and the taut tether's length.
+    /// Rest length paid out at the end (m).
     pub cable_length: f64,
     /// Length of the taut tether (m).
     pub taut_length: f64,
