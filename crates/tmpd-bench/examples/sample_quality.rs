@@ -4,7 +4,7 @@
 //! `VARIANTS='[["mpd", {}], ["final30", {"final_steps": 30}]]' cargo run --release -p tmpd-bench
 //! --example sample_quality -- [QUERIES] [MODEL.safetensors]` — each variant patches MPD's
 //! `SamplerConfig` (`costs` fields too). `CHECK=r`: the collision radius (0.05); `BASE=1`: sample on
-//! the training map itself instead; `DUMP=DIR`: write the first query's scene and 8 samples there.
+//! the training map itself instead; `DUMP=DIR`: write each query's scene and samples there.
 #![allow(clippy::unwrap_used)]
 
 use rand::SeedableRng;
@@ -60,11 +60,10 @@ fn main() {
             let s = sample(&model, &model.schedule, model.normalizer(), &req, sc, &mut rng).unwrap();
             time += t.elapsed().as_secs_f64();
             if let Ok(d) = std::env::var("DUMP") {
-                std::fs::write(format!("{d}/scene.json"), scene.to_json_string()).unwrap();
-                for (k, tr) in s.iter().take(8).enumerate() {
-                    std::fs::write(format!("{d}/sample{k}.json"), tmpd_geom::path_to_json_string(tr)).unwrap();
+                std::fs::write(format!("{d}/scene{i}.json"), scene.to_json_string()).unwrap();
+                for (k, tr) in s.iter().enumerate() {
+                    std::fs::write(format!("{d}/q{i}_s{k}.json"), tmpd_geom::path_to_json_string(tr)).unwrap();
                 }
-                return;
             }
             let check: f64 = std::env::var("CHECK").map_or(0.05, |c| c.parse().unwrap());
             let free = s.iter().filter(|tr| tr.windows(2).all(|w| scene.segment_is_free(w[0], w[1], check))).count();

@@ -12,6 +12,10 @@ pub struct CostConfig {
     pub collision_weight: f64,
     /// Clearance beyond the robot radius below which the hinge acts (MPD's 0.06 is 0.05 + 0.01).
     pub collision_margin: f64,
+    /// Points interpolated on each segment for the hinge, besides the waypoints (MPD's
+    /// `interpolate_trajectories_for_collision`): a path is checked segment by segment, and a
+    /// segment whose ends are clear can still cut an obstacle's corner.
+    pub collision_interpolation: usize,
     /// Weight of the smoothness cost. Not MPD's 1e-7: MPD's GP cost acts on position-velocity
     /// states, ours on positions only (Σ 4‖Δ²q‖² / (dt³ σ²)), a far stiffer cost. At 1e-7 one
     /// gradient step overshoots (the cost's curvature times the step is ~270 > 2) and the samples
@@ -30,6 +34,7 @@ impl Default for CostConfig {
         Self {
             collision_weight: 1e-2,
             collision_margin: 0.01,
+            collision_interpolation: 2,
             smoothness_weight: 2e-10,
             dt: 5.0 / 64.0,
             sigma_gp: 1e-2,
@@ -38,15 +43,43 @@ impl Default for CostConfig {
     }
 }
 
-/// `J_coll = Σ_i relu(margin − (sdf(q_i) − r))` over one trajectory, adding `∂J/∂q_i` to `grad`.
-pub fn collision_cost(scene: &Scene, robot_radius: f64, margin: f64, traj: &[Vec2], grad: &mut [Vec2]) -> f64 {
+/// `J_coll = Σ_p Σ_o relu(margin − (sdf_o(p) − r))` over the waypoints and `interpolation` evenly
+/// spaced points inside each segment, adding `∂J/∂q_i` to `grad` (an interpolated point passes its
+/// gradient to the segment's two ends by its interpolation weights). Summed over the obstacles,
+/// not the nearest one only (MPD): in a narrow passage the pushes of its two sides balance in the
+/// middle, where the nearest-obstacle gradient flips from side to side and never settles.
+pub fn collision_cost(
+    scene: &Scene,
+    robot_radius: f64,
+    margin: f64,
+    interpolation: usize,
+    traj: &[Vec2],
+    grad: &mut [Vec2],
+) -> f64 {
     let mut j = 0.0;
-    for (q, g) in traj.iter().zip(grad.iter_mut()) {
-        let (d, n) = scene.sdf_grad(*q, robot_radius);
-        let e = margin - d;
-        if e > 0.0 {
-            j += e;
-            *g = *g - n;
+    let mut hinge = |p: Vec2| {
+        let mut g = None;
+        for o in &scene.obstacles {
+            let (d, n) = o.shape.sdf_grad(p, robot_radius);
+            if d < margin {
+                j += margin - d;
+                g = Some(g.unwrap_or_default() + n);
+            }
+        }
+        g
+    };
+    for i in 0..traj.len() {
+        if let Some(n) = hinge(traj[i]) {
+            grad[i] = grad[i] - n;
+        }
+        if i + 1 < traj.len() {
+            for k in 1..=interpolation {
+                let s = k as f64 / (interpolation + 1) as f64;
+                if let Some(n) = hinge(traj[i] + (traj[i + 1] - traj[i]) * s) {
+                    grad[i] = grad[i] - n * (1.0 - s);
+                    grad[i + 1] = grad[i + 1] - n * s;
+                }
+            }
         }
     }
     j
@@ -74,7 +107,7 @@ pub fn guidance_gradient(scene: &Scene, robot_radius: f64, cfg: &CostConfig, tra
     let n = traj.len();
     let mut gc = vec![Vec2::default(); n];
     let mut gs = vec![Vec2::default(); n];
-    let jc = collision_cost(scene, robot_radius, cfg.collision_margin, traj, &mut gc);
+    let jc = collision_cost(scene, robot_radius, cfg.collision_margin, cfg.collision_interpolation, traj, &mut gc);
     let js = smoothness_cost(cfg.dt, cfg.sigma_gp, traj, &mut gs);
     for i in 0..n {
         let g = gc[i] * cfg.collision_weight + gs[i] * cfg.smoothness_weight;
@@ -139,8 +172,33 @@ mod tests {
     #[test]
     fn gradients_match_finite_differences() {
         let s = scene();
-        check(|t, g| collision_cost(&s, 0.05, 0.01, t, g));
+        check(|t, g| collision_cost(&s, 0.05, 0.01, 0, t, g));
+        check(|t, g| collision_cost(&s, 0.05, 0.01, 3, t, g));
         check(|t, g| smoothness_cost(5.0 / 64.0, 1e-2, t, g));
+    }
+
+    #[test]
+    fn the_pushes_of_a_narrow_passage_balance_in_its_middle() {
+        // Two circles 0.11 apart: open for a robot of radius 0.05, with 0.005 to spare each side.
+        let s = Scene {
+            obstacles: vec![
+                Obstacle::circle(Vec2::new(-0.255, 0.0), 0.2),
+                Obstacle::circle(Vec2::new(0.255, 0.0), 0.2),
+            ],
+            ..scene()
+        };
+        let through = |x: f64| vec![Vec2::new(x, -0.5), Vec2::new(x, 0.0), Vec2::new(x, 0.5)];
+        let mut g = vec![Vec2::default(); 3];
+        collision_cost(&s, 0.05, 0.01, 0, &through(0.0), &mut g);
+        assert!(g[1].norm() < 1e-12, "balanced in the middle: {:?}", g[1]);
+        // Anywhere both sides are within the margin (so both clear) the pushes cancel too.
+        let mut g = vec![Vec2::default(); 3];
+        collision_cost(&s, 0.05, 0.01, 0, &through(0.004), &mut g);
+        assert!(g[1].norm() < 1e-12, "{:?}", g[1]);
+        // In the right circle only it acts, and descent (−g) moves back towards the middle.
+        let mut g = vec![Vec2::default(); 3];
+        collision_cost(&s, 0.05, 0.01, 0, &through(0.03), &mut g);
+        assert!(g[1].x > 0.99 && g[1].y.abs() < 1e-12, "{:?}", g[1]);
     }
 
     #[test]

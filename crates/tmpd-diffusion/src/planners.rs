@@ -18,20 +18,36 @@ pub fn smoothness(traj: &[Vec2]) -> f64 {
     traj.windows(3).map(|w| (w[2] - w[1] * 2.0 + w[0]).norm()).sum::<f64>() / (dt * dt)
 }
 
-/// The guided samples of one query (world coordinates) and the indices of the collision-free ones.
+/// The guided samples of one query.
+struct Batch {
+    /// World coordinates.
+    samples: Vec<Vec<Vec2>>,
+    /// Indices of the collision-free ones.
+    free: Vec<usize>,
+    /// [`SamplerConfig::retries`] it took.
+    retries: usize,
+}
+
+/// Samples until a batch has a collision-free sample or the retries are spent.
 fn collision_free_samples(
     model: &DiffusionModel,
     cfg: &SamplerConfig,
     req: &PlanRequest,
     rng: &mut dyn Rng,
-) -> Result<(Vec<Vec<Vec2>>, Vec<usize>), PlanError> {
+) -> Result<Batch, PlanError> {
     let sreq = SampleRequest { scene: req.scene, robot_radius: req.robot_radius, start: req.start, goal: req.goal };
-    let samples = sample(model, &model.schedule, model.normalizer(), &sreq, cfg, rng)
-        .map_err(|e| PlanError::NoPath(format!("sampling failed: {e}")))?;
-    let free = (0..samples.len())
-        .filter(|&i| samples[i].windows(2).all(|w| req.scene.segment_is_free(w[0], w[1], req.robot_radius)))
-        .collect();
-    Ok((samples, free))
+    let mut retry = 0;
+    loop {
+        let samples = sample(model, &model.schedule, model.normalizer(), &sreq, cfg, rng)
+            .map_err(|e| PlanError::NoPath(format!("sampling failed: {e}")))?;
+        let free: Vec<usize> = (0..samples.len())
+            .filter(|&i| samples[i].windows(2).all(|w| req.scene.segment_is_free(w[0], w[1], req.robot_radius)))
+            .collect();
+        if !free.is_empty() || retry >= cfg.retries {
+            return Ok(Batch { samples, free, retries: retry });
+        }
+        retry += 1;
+    }
 }
 
 fn no_free_sample(n: usize) -> PlanError {
@@ -63,11 +79,15 @@ impl Planner for MpdPlanner {
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
         req.validate()?;
         let clock = stop.start();
-        let (samples, free) = collision_free_samples(&self.model, &self.cfg, req, rng)?;
+        let Batch { samples, free, retries } = collision_free_samples(&self.model, &self.cfg, req, rng)?;
         let cost = |t: &Vec<Vec2>| polyline_length(t) + self.smoothness_weight * smoothness(t);
         let best = free.iter().map(|&i| &samples[i]).min_by(|a, b| cost(a).total_cmp(&cost(b)));
-        let stats =
-            PlanStats { time_s: clock.elapsed_s(), iterations: self.cfg.samples, nodes: free.len(), restarts: 0 };
+        let stats = PlanStats {
+            time_s: clock.elapsed_s(),
+            iterations: self.cfg.samples * (1 + retries),
+            nodes: free.len(),
+            restarts: retries,
+        };
         match best {
             Some(path) => Ok(PlanOutcome { path: path.clone(), stats }),
             None => Err(no_free_sample(samples.len())),
@@ -121,16 +141,16 @@ impl Planner for TmpdPlanner {
                 &own
             }
         };
-        let (samples, free) = collision_free_samples(&self.model, &self.cfg, req, rng)?;
+        let Batch { samples, free, retries } = collision_free_samples(&self.model, &self.cfg, req, rng)?;
         let candidates: Vec<Vec<Vec2>> = free.iter().map(|&i| samples[i].clone()).collect();
         let selection =
             backend::select(tether, &candidates, &self.backend)?.ok_or_else(|| no_free_sample(samples.len()))?;
         let path = candidates[selection.candidate].clone();
         let stats = PlanStats {
             time_s: clock.elapsed_s(),
-            iterations: self.cfg.samples,
+            iterations: self.cfg.samples * (1 + retries),
             nodes: selection.classes.len(),
-            restarts: 0,
+            restarts: retries,
         };
         self.last = Some(TmpdDecision { samples, free, selection });
         Ok(PlanOutcome { path, stats })

@@ -9,6 +9,7 @@
 use crate::guidance::{CostConfig, guidance_gradient};
 use crate::{DiffusionError, NoiseSchedule, Normalizer};
 use rand::{Rng, RngExt};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use tmpd_geom::{Scene, Vec2, resample_polyline};
 
@@ -39,6 +40,10 @@ pub struct SamplerConfig {
     /// up to this many more cost-gradient steps, without the network, until it is collision-free.
     /// 0 = the paper's schedules exactly.
     pub repair_steps: usize,
+    /// Ours, not the paper's: fresh batches the planners draw while no sample of the last one is
+    /// collision-free (most failures are samples routed through gaps too narrow for the robot,
+    /// between obstacles the model never saw; new noise can route them elsewhere). 0 = the paper.
+    pub retries: usize,
     /// Guidance costs.
     pub costs: CostConfig,
 }
@@ -53,6 +58,7 @@ impl SamplerConfig {
             guide_steps: 5,
             final_steps: 5,
             repair_steps: 50,
+            retries: 1,
             costs: CostConfig::default(),
         }
     }
@@ -65,6 +71,7 @@ impl SamplerConfig {
             guide_steps: 10,
             final_steps: 10,
             repair_steps: 50,
+            retries: 1,
             costs: CostConfig::default(),
         }
     }
@@ -123,8 +130,6 @@ pub fn sample(
     let guided = |t: usize| (t as f64) < cfg.guide_fraction * t_max as f64;
     let steps = (0..t_max).rev().chain(std::iter::repeat_n(0, cfg.final_steps));
     let scale = norm.scale();
-    let mut world = vec![Vec2::default(); h];
-    let mut grad = vec![Vec2::default(); h];
     for (k, t) in steps.enumerate() {
         let final_step = k >= t_max;
         let xf: Vec<f32> = x.iter().map(|&v| v as f32).collect();
@@ -143,20 +148,23 @@ pub fn sample(
             })
             .collect();
         if guided(t) {
-            for _ in 0..cfg.guide_steps {
-                for i in 0..b {
-                    let tr = &mut mu[i * h * 2..(i + 1) * h * 2];
-                    for (j, w) in world.iter_mut().enumerate() {
-                        *w = norm.unnormalize([tr[2 * j], tr[2 * j + 1]]);
+            // Samples are guided independently (no randomness): in parallel.
+            mu.par_chunks_mut(h * 2).for_each_init(
+                || (vec![Vec2::default(); h], vec![Vec2::default(); h]),
+                |(world, grad), tr| {
+                    for _ in 0..cfg.guide_steps {
+                        for (j, w) in world.iter_mut().enumerate() {
+                            *w = norm.unnormalize([tr[2 * j], tr[2 * j + 1]]);
+                        }
+                        guidance_gradient(req.scene, req.robot_radius, &cfg.costs, world, grad);
+                        // μ is in model space: chain-rule the world-space gradient.
+                        for (j, gj) in grad.iter().enumerate() {
+                            tr[2 * j] -= gj.x * scale[0];
+                            tr[2 * j + 1] -= gj.y * scale[1];
+                        }
                     }
-                    guidance_gradient(req.scene, req.robot_radius, &cfg.costs, &world, &mut grad);
-                    // μ is in model space: chain-rule the world-space gradient.
-                    for (j, gj) in grad.iter().enumerate() {
-                        tr[2 * j] -= gj.x * scale[0];
-                        tr[2 * j + 1] -= gj.y * scale[1];
-                    }
-                }
-            }
+                },
+            );
         }
         let sigma = if final_step { 0.0 } else { cfg.noise_scale * schedule.posterior_variance(t).sqrt() };
         x = mu;
@@ -168,6 +176,7 @@ pub fn sample(
         inpaint(&mut x);
     }
     Ok((0..b)
+        .into_par_iter()
         .map(|i| {
             let mut tr: Vec<Vec2> =
                 (0..h).map(|j| norm.unnormalize([x[(i * h + j) * 2], x[(i * h + j) * 2 + 1]])).collect();
@@ -180,7 +189,7 @@ pub fn sample(
 }
 
 /// [`SamplerConfig::repair_steps`]: even arc-length spacing, then cost-gradient steps (world
-/// space, the guidance's own step) until the trajectory is collision-free.
+/// space, the guidance's own step, shrinking) until the trajectory is collision-free.
 fn repair(req: &SampleRequest, cfg: &SamplerConfig, tr: &mut Vec<Vec2>) {
     let free = |tr: &[Vec2]| tr.windows(2).all(|w| req.scene.segment_is_free(w[0], w[1], req.robot_radius));
     if cfg.repair_steps == 0 || free(tr) {
@@ -190,10 +199,13 @@ fn repair(req: &SampleRequest, cfg: &SamplerConfig, tr: &mut Vec<Vec2>) {
     *tr = resample_polyline(tr, n);
     (tr[0], tr[n - 1]) = (req.start, req.goal);
     let mut grad = vec![Vec2::default(); tr.len()];
-    for _ in 0..cfg.repair_steps {
+    for k in 0..cfg.repair_steps {
         guidance_gradient(req.scene, req.robot_radius, &cfg.costs, tr, &mut grad);
+        // The hinge's gradient has a constant size, so fixed steps oscillate by their own length
+        // about the middle of a narrow passage; steps shrinking to a tenth let it settle there.
+        let f = 1.0 - 0.9 * k as f64 / cfg.repair_steps as f64;
         for (q, g) in tr.iter_mut().zip(&grad) {
-            *q = *q - *g;
+            *q = *q - *g * f;
         }
         if free(tr) {
             return;

@@ -376,6 +376,19 @@ impl Trainer {
         Ok(())
     }
 
+    /// Starts from a trained model's weights (`model.safetensors`) instead of the seeded
+    /// initialisation: fine-tuning on new data. Both the weights and their EMA take them.
+    pub fn init_from(&mut self, weights: &[u8]) -> Result<()> {
+        let tensors = candle_core::safetensors::load_buffer(weights, &self.device)?;
+        for map in [&self.vars, &self.ema] {
+            for (n, v) in named(map)? {
+                let t = tensors.get(&n).ok_or_else(|| candle_core::Error::Msg(format!("model lacks tensor {n}")))?;
+                v.set(t)?;
+            }
+        }
+        Ok(())
+    }
+
     /// The scalar state that goes with a checkpoint.
     pub fn state(&self) -> TrainState {
         TrainState { step: self.step, best: self.best, stale: self.stale }
@@ -413,9 +426,10 @@ fn tensors_bytes(mut tensors: Vec<(String, Tensor)>) -> Result<Vec<u8>> {
     safetensors::serialize(views, None).map_err(candle_core::Error::wrap)
 }
 
-/// Normalised training data from an expert dataset; the normaliser is fitted on all its points.
-pub fn prepare(dataset: &tmpd_plan::Dataset) -> (TrainData, Normalizer) {
-    let norm = Normalizer::fit(dataset.points.iter().copied());
+/// Normalised training data from an expert dataset; the normaliser is `norm` (fine-tuning keeps
+/// the model's) or else fitted on all its points.
+pub fn prepare(dataset: &tmpd_plan::Dataset, norm: Option<Normalizer>) -> (TrainData, Normalizer) {
+    let norm = norm.unwrap_or_else(|| Normalizer::fit(dataset.points.iter().copied()));
     let x = dataset
         .points
         .iter()

@@ -79,6 +79,7 @@ pub fn generate_context(scene: &Scene, cfg: &DataConfig, seed: u64, index: usize
     let r = cfg.expert.robot_radius;
     let (lo, hi) = (scene.bounds.min, scene.bounds.max);
     let mut rejections = Rejections::default();
+    let components = Components::new(scene, r);
     loop {
         let mut sample = || loop {
             let p = Vec2::new(rng.random_range(lo.x..=hi.x), rng.random_range(lo.y..=hi.y));
@@ -88,7 +89,7 @@ pub fn generate_context(scene: &Scene, cfg: &DataConfig, seed: u64, index: usize
         };
         let start = sample();
         let goal = sample();
-        if start.dist(goal) <= cfg.min_start_goal_distance {
+        if start.dist(goal) <= cfg.min_start_goal_distance || !components.connected(start, goal) {
             continue;
         }
         let mut trajectories = Vec::with_capacity(cfg.per_context);
@@ -103,6 +104,62 @@ pub fn generate_context(scene: &Scene, cfg: &DataConfig, seed: u64, index: usize
             }
         }
         rejections.replaced_pairs += 1;
+    }
+}
+
+/// Connected components of the free space on a grid: a start/goal pair in two different pockets
+/// would cost `attempts_per_pair` failed RRT runs (at a 0.05 clearance dense2d splits into several
+/// pockets). Only a filter: the expert still checks every trajectory exactly.
+struct Components {
+    n: usize,
+    lo: Vec2,
+    cell: Vec2,
+    /// Component label of each cell; 0 = blocked.
+    label: Vec<u32>,
+}
+
+impl Components {
+    const CELLS: usize = 200;
+
+    fn new(scene: &Scene, r: f64) -> Self {
+        let n = Self::CELLS;
+        let (lo, hi) = (scene.bounds.min, scene.bounds.max);
+        let cell = Vec2::new((hi.x - lo.x) / n as f64, (hi.y - lo.y) / n as f64);
+        let centre = |i: usize, j: usize| Vec2::new(lo.x + (i as f64 + 0.5) * cell.x, lo.y + (j as f64 + 0.5) * cell.y);
+        let free: Vec<bool> = (0..n * n).map(|k| scene.point_is_free(centre(k % n, k / n), r)).collect();
+        let mut label = vec![0u32; n * n];
+        let mut next = 0;
+        for seed in 0..n * n {
+            if !free[seed] || label[seed] != 0 {
+                continue;
+            }
+            next += 1;
+            let mut stack = vec![seed];
+            label[seed] = next;
+            while let Some(k) = stack.pop() {
+                let (i, j) = (k % n, k / n);
+                let neighbours =
+                    [(i > 0, k.wrapping_sub(1)), (i + 1 < n, k + 1), (j > 0, k.wrapping_sub(n)), (j + 1 < n, k + n)];
+                for (ok, m) in neighbours {
+                    if ok && free[m] && label[m] == 0 {
+                        label[m] = next;
+                        stack.push(m);
+                    }
+                }
+            }
+        }
+        Self { n, lo, cell, label }
+    }
+
+    fn label_of(&self, p: Vec2) -> u32 {
+        let idx = |v: f64, lo: f64, c: f64| (((v - lo) / c).floor().max(0.0) as usize).min(self.n - 1);
+        self.label[idx(p.y, self.lo.y, self.cell.y) * self.n + idx(p.x, self.lo.x, self.cell.x)]
+    }
+
+    /// Whether `a` and `b` lie in one component (false when either's cell is blocked).
+    fn connected(&self, a: Vec2, b: Vec2) -> bool {
+        let la = self.label_of(a);
+        la != 0 && la == self.label_of(b)
     }
 }
 
@@ -244,5 +301,30 @@ impl Dataset {
             goal: pairs(goal.data()),
             context: ctx.data().chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tmpd_geom::{Bounds, Obstacle};
+
+    #[test]
+    fn components_separate_the_pockets_of_a_wall() {
+        // A wall across the middle, its gap too narrow for a robot of radius 0.05 but not 0.02.
+        let scene = Scene {
+            bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
+            obstacles: vec![
+                Obstacle::rect(Vec2::new(-0.53, 0.0), Vec2::new(0.5, 0.05)),
+                Obstacle::rect(Vec2::new(0.53, 0.0), Vec2::new(0.5, 0.05)),
+            ],
+            name: None,
+            source: None,
+        };
+        let (below, above) = (Vec2::new(0.3, -0.6), Vec2::new(-0.3, 0.6));
+        assert!(!Components::new(&scene, 0.05).connected(below, above));
+        assert!(Components::new(&scene, 0.02).connected(below, above));
+        assert!(Components::new(&scene, 0.05).connected(below, Vec2::new(-0.8, -0.9)));
+        assert!(!Components::new(&scene, 0.05).connected(below, Vec2::new(0.0, 0.0)), "a blocked cell");
     }
 }

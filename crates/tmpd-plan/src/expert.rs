@@ -14,10 +14,9 @@ use tmpd_geom::{Scene, Vec2};
 pub struct ExpertConfig {
     /// Waypoints per trajectory (the paper's horizon H).
     pub horizon: usize,
-    /// Clearance every stored trajectory keeps from the obstacles (MPD's collision margin, 0.03).
-    /// The paper's 0.05 is for the benchmark scenes: on the dense2d training map it splits the free
-    /// space into disconnected pockets (a 200² grid flood fill finds 6 large components), so many
-    /// start/goal pairs would have no path at all.
+    /// Clearance every stored trajectory keeps from the obstacles: the benchmark's robot radius,
+    /// 0.05 (MPD keeps 0.03; a model trained on that passes gaps the benchmark's robot cannot). On
+    /// dense2d it splits the free space into pockets; the dataset draws start/goal pairs within one.
     pub robot_radius: f64,
     /// RRTConnect parameters.
     pub rrt: RrtConnectConfig,
@@ -31,7 +30,7 @@ impl Default for ExpertConfig {
     fn default() -> Self {
         Self {
             horizon: 64,
-            robot_radius: 0.03,
+            robot_radius: 0.05,
             rrt: RrtConnectConfig::default(),
             bspline: BSplineConfig::default(),
             gpmp: GpmpConfig::default(),

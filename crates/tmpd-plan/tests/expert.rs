@@ -9,7 +9,9 @@ use tmpd_plan::{ExpertConfig, expert_trajectory};
 #[test]
 fn expert_trajectories_are_smooth_and_collision_free() {
     let scene = base_map("dense2d").unwrap();
-    let cfg = ExpertConfig::default();
+    // MPD's clearance: at the default 0.05 dense2d splits into pockets and these pairs are drawn
+    // without the dataset's same-pocket filter.
+    let cfg = ExpertConfig { robot_radius: 0.03, ..ExpertConfig::default() };
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let (mut ok, mut tried) = (0, 0);
     let t0 = std::time::Instant::now();

@@ -94,6 +94,13 @@ fn bad_input_is_a_clear_error() {
         &tmpd(&["render", "--scene", &scene, "--path", &free, "--out", &d.join("x.bmp").to_string_lossy()]),
         "use .svg or .png",
     );
+    // A colliding path can be drawn (to see what went wrong), but has no taut tether.
+    let pic = d.join("collides.svg").to_string_lossy().into_owned();
+    assert!(tmpd(&["render", "--scene", &scene, "--path", &path, "--out", &pic]).status.success());
+    fails_with(
+        &tmpd(&["render", "--scene", &scene, "--path", &path, "--taut", "--out", &pic]),
+        "passes through obstacle 0",
+    );
 }
 
 #[test]

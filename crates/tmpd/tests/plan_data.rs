@@ -184,6 +184,7 @@ fn data_is_deterministic_resumable_and_documented() {
     );
     fails_with(&tmpd(&["data", "--contexts", "0", "--out", &s(&c)]), "must be positive");
     fails_with(&tmpd(&["data", "--map", "atlantis", "--out", &s(&c)]), "unknown base map");
+    fails_with(&tmpd(&["data", "--robot-radius", "NaN", "--out", &s(&c)]), "--robot-radius");
     // Corrupt files are clear errors.
     assert!(tmpd_plan::Dataset::from_safetensors(b"not a file").is_err());
 }

@@ -27,6 +27,9 @@ pub struct Args {
     /// Trajectories per context.
     #[arg(long, default_value_t = 20)]
     per_context: usize,
+    /// Clearance every trajectory keeps from the obstacles (default 0.05, the benchmark's robot; MPD's is 0.03).
+    #[arg(long)]
+    robot_radius: Option<f64>,
     /// Seed of the run.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -71,9 +74,15 @@ fn read_journal(path: &Path, header: &Value) -> Result<BTreeMap<usize, ContextDa
 /// Runs `tmpd data`.
 pub fn run(a: Args) -> Result<()> {
     let scene = base_map(&a.map)?;
-    let cfg = DataConfig { contexts: a.contexts, per_context: a.per_context, ..DataConfig::default() };
+    let mut cfg = DataConfig { contexts: a.contexts, per_context: a.per_context, ..DataConfig::default() };
     if cfg.contexts == 0 || cfg.per_context == 0 {
         bail!("--contexts and --per-context must be positive");
+    }
+    if let Some(r) = a.robot_radius {
+        if !(r.is_finite() && r >= 0.0) {
+            bail!("--robot-radius must be a finite, non-negative number (got {r})");
+        }
+        cfg.expert.robot_radius = r;
     }
     if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;

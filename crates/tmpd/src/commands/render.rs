@@ -31,8 +31,9 @@ pub fn run(a: Args) -> Result<()> {
     let mut layers = Vec::new();
     for (i, file) in a.path.iter().enumerate() {
         let points = read_path(file)?;
-        scene.check_path(&points, 0.0, PATH_TOLERANCE).with_context(|| format!("path file {}", file.display()))?;
         if let Some(space) = &space {
+            // A taut tether needs a collision-free path; a plain drawing shows colliding ones too.
+            scene.check_path(&points, 0.0, PATH_TOLERANCE).with_context(|| format!("path file {}", file.display()))?;
             let taut = taut_tether(space.clone(), &points).with_context(|| format!("path file {}", file.display()))?;
             layers.push(Layer::Path { points, color: i });
             layers.push(Layer::Taut { points: taut });

@@ -35,6 +35,10 @@ pub struct Args {
     /// Batch size.
     #[arg(long, default_value_t = 128)]
     batch: usize,
+    /// Start from this trained model (`model.safetensors`, its `.json` beside it) instead of
+    /// fresh weights: fine-tuning on new data keeps that model's normalisation.
+    #[arg(long)]
+    init: Option<PathBuf>,
     /// Hide the progress bar.
     #[arg(long)]
     quiet: bool,
@@ -57,6 +61,17 @@ fn read_checkpoint(dir: &Path) -> Result<Option<Checkpoint>> {
     }
 }
 
+/// The weights and config of `--init` (the config is the `.json` beside the weights).
+fn read_init(path: &Path) -> Result<(Vec<u8>, ModelConfig)> {
+    let weights = std::fs::read(path).with_context(|| format!("cannot read model {}", path.display()))?;
+    let cpath = path.with_extension("json");
+    let text =
+        std::fs::read_to_string(&cpath).with_context(|| format!("cannot read model config {}", cpath.display()))?;
+    let cfg: ModelConfig =
+        serde_json::from_str(&text).with_context(|| format!("invalid model config {}", cpath.display()))?;
+    Ok((weights, cfg))
+}
+
 /// Runs `tmpd train`.
 pub fn run(a: Args) -> Result<()> {
     let bytes = std::fs::read(&a.data).with_context(|| format!("cannot read dataset {}", a.data.display()))?;
@@ -69,8 +84,19 @@ pub fn run(a: Args) -> Result<()> {
         bail!("--batch and --eval-every must be positive");
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
-    let (data, norm) = prepare(&dataset);
-    let unet = UnetConfig { horizon: dataset.horizon, ..UnetConfig::default() };
+    let init = a.init.as_deref().map(read_init).transpose()?;
+    let (data, norm) = prepare(&dataset, init.as_ref().map(|(_, c)| c.normalizer));
+    let unet = match &init {
+        Some((_, c)) if c.unet.horizon != dataset.horizon => bail!(
+            "{} has horizon {} but the dataset {} has {}",
+            a.init.as_deref().unwrap_or(Path::new("")).display(),
+            c.unet.horizon,
+            a.data.display(),
+            dataset.horizon
+        ),
+        Some((_, c)) => c.unet.clone(),
+        None => UnetConfig { horizon: dataset.horizon, ..UnetConfig::default() },
+    };
     let cfg = TrainConfig {
         steps: a.steps,
         batch: a.batch,
@@ -79,6 +105,9 @@ pub fn run(a: Args) -> Result<()> {
         ..TrainConfig::default()
     };
     let mut trainer = Trainer::new(&unet, &cfg, data)?;
+    if let (Some((weights, _)), Some(path)) = (&init, &a.init) {
+        trainer.init_from(weights).with_context(|| format!("model {} does not fit the network", path.display()))?;
+    }
     let mut elapsed_before = 0.0;
     if let Some(ck) = read_checkpoint(&a.out)? {
         if ck.data_sha256 != data_sha || ck.config.seed != cfg.seed || ck.config.batch != cfg.batch {
@@ -120,6 +149,7 @@ pub fn run(a: Args) -> Result<()> {
                     "steps": trainer.step, "train_loss": train_loss, "val_loss": val, "wall_time_s": elapsed,
                     "train_trajectories": train_n, "val_trajectories": val_n, "data": a.data.display().to_string(),
                     "data_sha256": data_sha, "config": cfg,
+                    "init": a.init.as_ref().map(|p| p.display().to_string()),
                 });
                 let model = ModelConfig {
                     unet: unet.clone(),
