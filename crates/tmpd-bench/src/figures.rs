@@ -49,19 +49,27 @@ pub fn candidate_pool(
     if let Some(s) = sampler {
         planner.cfg = s.clone();
     }
-    let mut best: Option<(usize, usize, Vec<Vec2>, Vec<Vec<Vec2>>, Vec<Vec2>, Vec<Vec2>)> = None;
+    /// The step shown: the one whose back-end evaluated the most classes.
+    struct Shown {
+        score: (usize, usize),
+        history: Vec<Vec2>,
+        samples: Vec<Vec<Vec2>>,
+        chosen: Vec<Vec2>,
+        taut: Vec<Vec2>,
+    }
+    let mut best: Option<Shown> = None;
     run_trial(cfg, seed, i, PlannerKind::Tmpd, &mut planner, &mut |k, p: &TmpdPlanner, tether| {
         let Some(d) = &p.last else { return };
         let chosen = d.samples[d.free[d.selection.candidate]].clone();
         let score = (d.selection.evaluated, d.selection.classes.len());
-        if best.as_ref().is_none_or(|b| (b.0, b.1) < score) {
+        if best.as_ref().is_none_or(|b| b.score < score) {
             let mut after = tether.clone();
             let taut = if after.extend(&chosen[1..]).is_ok() { after.taut() } else { Vec::new() };
-            best = Some((score.0, score.1, tether.history().to_vec(), d.samples.clone(), chosen, taut));
+            best = Some(Shown { score, history: tether.history().to_vec(), samples: d.samples.clone(), chosen, taut });
             let _ = k;
         }
     })?;
-    let Some((evaluated, classes, history, samples, chosen, taut)) = best else {
+    let Some(Shown { score: (evaluated, classes), history, samples, chosen, taut }) = best else {
         bail!("TMPD planned no step of trial {i}")
     };
     let (scene, _, _) = make_trial(cfg, seed, i)?;
