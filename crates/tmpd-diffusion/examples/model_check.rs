@@ -7,7 +7,7 @@
 #![allow(clippy::unwrap_used)]
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use tmpd_diffusion::{Denoiser, DiffusionModel};
+use tmpd_diffusion::{Denoiser, DiffusionModel, standard_normal};
 use tmpd_geom::Vec2;
 
 fn main() {
@@ -45,12 +45,7 @@ fn main() {
         .collect();
     let s = &model.schedule;
     let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let mut nrm = || {
-        use rand::RngExt;
-        let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
-        let u2: f64 = rng.random_range(0.0..1.0);
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    };
+    let mut nrm = || standard_normal(&mut rng);
     for t in 0..s.len() {
         let (a, b) = s.forward_coefficients(t);
         let eps: Vec<f64> = (0..x0.len()).map(|_| nrm()).collect();
@@ -79,12 +74,9 @@ fn main() {
         for tt in (0..=t).rev() {
             let xf: Vec<f32> = x.iter().map(|&v| v as f32).collect();
             let e = model.predict_noise(&xf, n, tt).unwrap();
-            let (c1, c2) = s.x0_coefficients(tt);
-            let (m0, mt) = s.posterior_mean_coefficients(tt);
             let sd = s.posterior_variance(tt).sqrt();
             for j in 0..x.len() {
-                let x0p = (c1 * x[j] - c2 * e[j] as f64).clamp(-1.0, 1.0);
-                x[j] = m0 * x0p + mt * x[j] + sd * nrm();
+                x[j] = s.reverse_mean(tt, x[j], e[j] as f64, false) + sd * nrm();
             }
             for i in 0..n {
                 for k in [0, 1, 2 * h - 2, 2 * h - 1] {

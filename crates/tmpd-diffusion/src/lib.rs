@@ -27,5 +27,5 @@ pub use model::{TemporalUnet, UnetConfig};
 pub use model_file::{DiffusionModel, ModelConfig};
 pub use normalize::Normalizer;
 pub use planners::{MpdPlanner, TmpdDecision, TmpdPlanner, smoothness};
-pub use sampler::{Denoiser, SampleRequest, SamplerConfig, sample};
+pub use sampler::{Denoiser, SampleRequest, SamplerConfig, sample, standard_normal};
 pub use schedule::{MAX_BETA, NoiseSchedule, ScheduleConfig};

@@ -97,7 +97,7 @@ pub struct SampleRequest<'a> {
 }
 
 /// Standard normal sample (Box–Muller; deterministic for the RNG).
-pub(crate) fn standard_normal(rng: &mut dyn Rng) -> f64 {
+pub fn standard_normal(rng: &mut dyn Rng) -> f64 {
     let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
     let u2: f64 = rng.random_range(0.0..1.0);
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
@@ -137,16 +137,8 @@ pub fn sample(
         if eps.len() != x.len() || eps.iter().any(|e| !e.is_finite()) {
             return Err(DiffusionError::Model("the network returned a wrong-sized or non-finite prediction".into()));
         }
-        let (c1, c2) = schedule.x0_coefficients(t);
-        let (m0, mt) = schedule.posterior_mean_coefficients(t);
-        let mut mu: Vec<f64> = x
-            .iter()
-            .zip(&eps)
-            .map(|(&xt, &e)| {
-                let x0 = (c1 * xt - c2 * e as f64).clamp(-1.0, 1.0);
-                if final_step { x0 } else { m0 * x0 + mt * xt }
-            })
-            .collect();
+        let mut mu: Vec<f64> =
+            x.iter().zip(&eps).map(|(&xt, &e)| schedule.reverse_mean(t, xt, e as f64, final_step)).collect();
         if guided(t) {
             // Samples are guided independently (no randomness): in parallel.
             mu.par_chunks_mut(h * 2).for_each_init(

@@ -91,6 +91,18 @@ impl NoiseSchedule {
         (b * abp.sqrt() / (1.0 - ab), (1.0 - abp) * a.sqrt() / (1.0 - ab))
     }
 
+    /// One reverse step's mean from `x_t` and the predicted noise `ε̂`: x̂₀ (clamped to [-1, 1]),
+    /// then the posterior mean μ — or x̂₀ itself when `noise_free` (the refinements at t = 0).
+    pub fn reverse_mean(&self, t: usize, xt: f64, eps: f64, noise_free: bool) -> f64 {
+        let (c1, c2) = self.x0_coefficients(t);
+        let x0 = (c1 * xt - c2 * eps).clamp(-1.0, 1.0);
+        if noise_free {
+            return x0;
+        }
+        let (m0, mt) = self.posterior_mean_coefficients(t);
+        m0 * x0 + mt * xt
+    }
+
     /// Fixed-small posterior variance β̃_t = β_t (1 − ᾱ_{t−1}) / (1 − ᾱ_t) (0 at t = 0).
     pub fn posterior_variance(&self, t: usize) -> f64 {
         self.betas[t] * (1.0 - self.alpha_bar_prev(t)) / (1.0 - self.alpha_bars[t])

@@ -84,17 +84,17 @@ pub fn run(a: Args) -> Result<()> {
         bail!("--batch and --eval-every must be positive");
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("cannot create {}", a.out.display()))?;
-    let init = a.init.as_deref().map(read_init).transpose()?;
-    let (data, norm) = prepare(&dataset, init.as_ref().map(|(_, c)| c.normalizer));
+    let init = a.init.as_deref().map(|p| read_init(p).map(|(w, c)| (p, w, c))).transpose()?;
+    let (data, norm) = prepare(&dataset, init.as_ref().map(|(_, _, c)| c.normalizer));
     let unet = match &init {
-        Some((_, c)) if c.unet.horizon != dataset.horizon => bail!(
+        Some((p, _, c)) if c.unet.horizon != dataset.horizon => bail!(
             "{} has horizon {} but the dataset {} has {}",
-            a.init.as_deref().unwrap_or(Path::new("")).display(),
+            p.display(),
             c.unet.horizon,
             a.data.display(),
             dataset.horizon
         ),
-        Some((_, c)) => c.unet.clone(),
+        Some((_, _, c)) => c.unet.clone(),
         None => UnetConfig { horizon: dataset.horizon, ..UnetConfig::default() },
     };
     let cfg = TrainConfig {
@@ -105,7 +105,7 @@ pub fn run(a: Args) -> Result<()> {
         ..TrainConfig::default()
     };
     let mut trainer = Trainer::new(&unet, &cfg, data)?;
-    if let (Some((weights, _)), Some(path)) = (&init, &a.init) {
+    if let Some((path, weights, _)) = &init {
         trainer.init_from(weights).with_context(|| format!("model {} does not fit the network", path.display()))?;
     }
     let mut elapsed_before = 0.0;
