@@ -1,9 +1,11 @@
-//! Network timing: forward at B = 50 and 70, and one training step (forward + backward) at
-//! B = 128, on the CPU with the machine's threads. `cargo bench -p tmpd-diffusion --bench network`
+//! Network timing: forward at B = 50 and 70 (the sampler's [`InferenceUnet`] and candle's
+//! [`TemporalUnet::forward`]), and one training step (forward + backward) at B = 128, on the CPU
+//! with the machine's threads. `cargo bench -p tmpd-diffusion --bench network`
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use std::time::Instant;
+use tmpd_diffusion::model::InferenceUnet;
 use tmpd_diffusion::{TemporalUnet, UnetConfig};
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -19,18 +21,31 @@ fn main() -> candle_core::Result<()> {
     let dev = Device::Cpu;
     let map = VarMap::new();
     let net = TemporalUnet::new(&UnetConfig::default(), VarBuilder::from_varmap(&map, DType::F32, &dev))?;
+    tmpd_diffusion::train::init_weights(&map, 0)?;
+    let fast = InferenceUnet::new(&net)?;
     for b in [50usize, 70] {
         let x = Tensor::randn(0f32, 1.0, (b, 64, 2), &dev)?;
+        let xs = x.flatten_all()?.to_vec1::<f32>()?;
         let t = Tensor::from_vec(vec![5u32; b], b, &dev)?;
-        let times: Vec<f64> = (0..32)
-            .map(|_| {
-                let t0 = Instant::now();
-                let _ = net.forward(&x, &t);
-                t0.elapsed().as_secs_f64()
-            })
-            .collect();
-        let t = &times[2..];
-        println!("forward B={b}: median {:.1} ms, min {:.1} ms", median(t.to_vec()) * 1e3, min(t) * 1e3);
+        let time = |f: &dyn Fn()| -> Vec<f64> {
+            (0..32)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    f();
+                    t0.elapsed().as_secs_f64()
+                })
+                .skip(2)
+                .collect()
+        };
+        let ours = time(&|| drop(fast.forward(&xs, b, 5)));
+        let candle = time(&|| drop(net.forward(&x, &t)));
+        println!(
+            "forward B={b}: sampler (InferenceUnet) median {:.1} ms, min {:.1} ms; candle graph median {:.1} ms, min {:.1} ms",
+            median(ours.clone()) * 1e3,
+            min(&ours) * 1e3,
+            median(candle.clone()) * 1e3,
+            min(&candle) * 1e3
+        );
     }
     let x = Tensor::randn(0f32, 1.0, (128, 64, 2), &dev)?;
     let t = Tensor::from_vec((0..128u32).map(|i| i % 25).collect(), 128, &dev)?;

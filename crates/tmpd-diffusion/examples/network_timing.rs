@@ -1,7 +1,8 @@
 //! Times our network the way `bench/peers/torch_unet.py` times PyTorch's, and prints one JSON line:
 //!
-//! - forward at B = 50 and 70 with the weights as plain tensors, as `DiffusionModel` loads them
-//!   for sampling (no autograd bookkeeping, like `torch.no_grad()`);
+//! - forward at B = 50 and 70 through [`InferenceUnet`], the network as `DiffusionModel` runs it
+//!   for sampling (no autograd, like `torch.no_grad()`); and, for comparison, through candle's
+//!   graph (`TemporalUnet::forward` on the weights as plain tensors);
 //! - the training step at B = 128: `Trainer::train_step` (noising with inpainting, forward, loss,
 //!   backward, gradient-norm clip, Adam, EMA update);
 //! - forward + backward alone at B = 128 (what the `network` bench calls a training step).
@@ -13,6 +14,7 @@ use candle_core::{DType, Device, Result, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use std::time::Instant;
 use tmpd_diffusion::train::{TrainConfig, TrainData, Trainer, init_weights};
+use tmpd_diffusion::model::InferenceUnet;
 use tmpd_diffusion::{TemporalUnet, UnetConfig};
 
 /// Median wall time of `runs` calls of `f` after `warmup` untimed ones, in ms.
@@ -54,11 +56,14 @@ fn main() -> Result<()> {
     // Forward: the trainer's weights loaded the way the sampler loads a model file.
     let vb = VarBuilder::from_buffered_safetensors(trainer.ema_safetensors()?, DType::F32, &dev)?;
     let net = TemporalUnet::new(&cfg, vb)?;
-    let mut forward_ms = Vec::new();
+    let fast = InferenceUnet::new(&net)?;
+    let (mut forward_ms, mut candle_forward_ms) = (Vec::new(), Vec::new());
     for b in [50usize, 70] {
         let x = Tensor::randn(0f32, 1.0, (b, h, 2), &dev)?;
-        let t = Tensor::from_vec((0..b as u32).map(|i| i % 25).collect(), b, &dev)?;
-        forward_ms.push(median_ms(3, forward_runs, || net.forward(&x, &t).map(|_| ()))?);
+        let xs = x.flatten_all()?.to_vec1::<f32>()?;
+        let t = Tensor::from_vec(vec![5u32; b], b, &dev)?;
+        forward_ms.push(median_ms(3, forward_runs, || fast.forward(&xs, b, 5).map(|_| ()))?);
+        candle_forward_ms.push(median_ms(3, forward_runs, || net.forward(&x, &t).map(|_| ()))?);
     }
 
     // Forward + backward alone, as in `benches/network.rs`.
@@ -77,6 +82,8 @@ fn main() -> Result<()> {
         "train_runs": train_runs,
         "forward_b50_ms": forward_ms[0],
         "forward_b70_ms": forward_ms[1],
+        "candle_forward_b50_ms": candle_forward_ms[0],
+        "candle_forward_b70_ms": candle_forward_ms[1],
         "train_b128_ms": train_b128_ms,
         "fwd_bwd_b128_ms": fwd_bwd_b128_ms,
     });

@@ -2,7 +2,7 @@
 //! test scene's signed distance and a GP (constant-velocity) smoothness cost.
 
 use serde::{Deserialize, Serialize};
-use tmpd_geom::{Scene, Vec2};
+use tmpd_geom::{Scene, Shape, Vec2};
 
 /// Cost weights and parameters (MPD's defaults).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -56,11 +56,26 @@ pub fn collision_cost(
     traj: &[Vec2],
     grad: &mut [Vec2],
 ) -> f64 {
+    // Broad phase: the hinge is zero farther than `reach` from an obstacle, so a point only needs
+    // the obstacles whose bounding box, grown by `reach`, holds it (the sdf calls dominated the
+    // guided sampler's profile).
+    let reach = robot_radius + margin;
+    let near: Vec<(Vec2, Vec2, &Shape)> = scene
+        .obstacles
+        .iter()
+        .map(|o| {
+            let (lo, hi) = o.shape.aabb();
+            (lo - Vec2::new(reach, reach), hi + Vec2::new(reach, reach), &o.shape)
+        })
+        .collect();
     let mut j = 0.0;
     let mut hinge = |p: Vec2| {
         let mut g = None;
-        for o in &scene.obstacles {
-            let (d, n) = o.shape.sdf_grad(p, robot_radius);
+        for (lo, hi, shape) in &near {
+            if p.x < lo.x || p.y < lo.y || p.x > hi.x || p.y > hi.y {
+                continue;
+            }
+            let (d, n) = shape.sdf_grad(p, robot_radius);
             if d < margin {
                 j += margin - d;
                 g = Some(g.unwrap_or_default() + n);

@@ -1,8 +1,9 @@
 //! A trained model on disk: `model.safetensors` (EMA weights) and `model.json` (network shape,
 //! schedule, normaliser, training record), loaded with clear errors.
 
+use crate::model::InferenceUnet;
 use crate::{Denoiser, DiffusionError, NoiseSchedule, Normalizer, ScheduleConfig, TemporalUnet, UnetConfig};
-use candle_core::{DType, Device, Tensor};
+use candle_core::{DType, Device};
 use candle_nn::VarBuilder;
 use serde::{Deserialize, Serialize};
 
@@ -27,8 +28,8 @@ pub struct DiffusionModel {
     pub config: ModelConfig,
     /// The schedule.
     pub schedule: NoiseSchedule,
-    net: TemporalUnet,
-    device: Device,
+    /// The network, its weights laid out for sampling (see [`InferenceUnet`]).
+    net: InferenceUnet,
 }
 
 impl DiffusionModel {
@@ -41,8 +42,9 @@ impl DiffusionModel {
             .map_err(|e| DiffusionError::Model(format!("model weights are not a valid safetensors file: {e}")))?;
         let net = TemporalUnet::new(&config.unet, vb)
             .map_err(|e| DiffusionError::Model(format!("model weights do not match the network in the config: {e}")))?;
+        let net = InferenceUnet::new(&net).map_err(|e| DiffusionError::Model(format!("model weights: {e}")))?;
         let schedule = NoiseSchedule::exponential(&config.schedule);
-        Ok(Self { config, schedule, net, device })
+        Ok(Self { config, schedule, net })
     }
 
     /// The normaliser.
@@ -57,10 +59,6 @@ impl Denoiser for DiffusionModel {
     }
 
     fn predict_noise(&self, x: &[f32], batch: usize, t: usize) -> Result<Vec<f32>, DiffusionError> {
-        let m = |e: candle_core::Error| DiffusionError::Model(e.to_string());
-        let h = self.horizon();
-        let xt = Tensor::from_slice(x, (batch, h, self.config.unet.state_dim), &self.device).map_err(m)?;
-        let ts = Tensor::from_vec(vec![t as u32; batch], batch, &self.device).map_err(m)?;
-        self.net.forward(&xt, &ts).and_then(|y| y.flatten_all()?.to_vec1::<f32>()).map_err(m)
+        self.net.forward(x, batch, t).map_err(|e| DiffusionError::Model(e.to_string()))
     }
 }

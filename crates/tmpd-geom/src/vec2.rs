@@ -26,9 +26,10 @@ impl Vec2 {
     pub fn cross(self, o: Self) -> f64 {
         self.x * o.y - self.y * o.x
     }
-    /// Euclidean norm.
+    /// Euclidean norm, by `sqrt`: libm's overflow-safe `hypot` is several times slower and
+    /// workspace coordinates are O(1).
     pub fn norm(self) -> f64 {
-        self.x.hypot(self.y)
+        self.norm2().sqrt()
     }
     /// Squared norm.
     pub fn norm2(self) -> f64 {

@@ -114,7 +114,7 @@ impl Cable {
     }
     /// Largest particle speed (m/s).
     pub fn max_speed(&self) -> f64 {
-        self.v.iter().map(|&v| len(v)).fold(0.0, f64::max)
+        self.v.iter().map(|&v| v.norm()).fold(0.0, f64::max)
     }
     /// Smallest distance from a cable segment to an obstacle (its surface, not inflated).
     pub fn clearance(&self) -> f64 {
@@ -180,7 +180,7 @@ impl Cable {
             if k % window == 0 {
                 let mean: Vec<Vec2> = sum.iter().map(|&s| s * (1.0 / window as f64)).collect();
                 sum.fill(Vec2::default());
-                let drift = last.as_ref().map(|l| l.iter().zip(&mean).map(|(a, b)| len(*a - *b)).fold(0.0, f64::max));
+                let drift = last.as_ref().map(|l| l.iter().zip(&mean).map(|(a, b)| a.dist(*b)).fold(0.0, f64::max));
                 if drift.is_some_and(|d| d < self.cfg.settle_speed * self.cfg.settle_window)
                     && (self.stretch - self.cfg.target_stretch).abs() < self.cfg.settle_stretch
                 {
@@ -202,7 +202,7 @@ impl Cable {
         self.prev.copy_from_slice(&self.x);
         for i in 1..n - 1 {
             let mut d = self.v[i] * (damp * h);
-            let len = len(d);
+            let len = d.norm();
             if len > cfg.max_move {
                 d = d * (cfg.max_move / len);
             }
@@ -242,13 +242,13 @@ impl Cable {
             let max_move = self.cfg.max_move;
             for (p, &q) in self.x[1..n - 1].iter_mut().zip(&self.prev[1..n - 1]) {
                 let d = *p - q;
-                let len = len(d);
+                let len = d.norm();
                 let moved = if len > max_move { q + d * (max_move / len) } else { *p };
                 *p = Vec2::new(moved.x.clamp(lo.x, hi.x), moved.y.clamp(lo.y, hi.y));
             }
             self.contacts();
         }
-        self.stretch = self.x.windows(2).map(|w| len(w[1] - w[0])).sum::<f64>() / self.length - 1.0;
+        self.stretch = self.x.windows(2).map(|w| w[0].dist(w[1])).sum::<f64>() / self.length - 1.0;
         if self.cfg.track_clearance {
             self.min_clearance = self.min_clearance.min(self.clearance());
         }
@@ -281,11 +281,6 @@ impl Cable {
     }
 }
 
-/// Euclidean length by `sqrt` (libm's `hypot`, behind `Vec2::norm`, dominated the profile).
-fn len(v: Vec2) -> f64 {
-    v.norm2().sqrt()
-}
-
 /// Inverse mass of particle `i` of `n`: the anchor and the robot end are pinned.
 fn inv_mass(i: usize, n: usize) -> f64 {
     if i == 0 || i == n - 1 { 0.0 } else { 1.0 }
@@ -296,7 +291,7 @@ fn bend(x: &mut [Vec2], i: usize, j: usize, rest: f64, alpha: f64) {
     let n = x.len();
     let (wi, wj) = (inv_mass(i, n), inv_mass(j, n));
     let d = x[j] - x[i];
-    let len = len(d);
+    let len = d.norm();
     let c = len - rest;
     if len < 1e-12 || wi + wj == 0.0 || c >= 0.0 {
         return;
@@ -329,7 +324,7 @@ impl Chain {
         self.rhs.clear();
         for i in 0..m {
             let d = x[i + 1] - x[i];
-            let len = len(d);
+            let len = d.norm();
             // A cable pulls but never pushes: only stretched segments are constrained (a slack
             // straight cable would otherwise buckle into zig-zags). Coincident particles (cable
             // paid out at one point) carry no constraint either.

@@ -29,10 +29,10 @@ pub fn hausdorff(a: &[Vec2], b: &[Vec2]) -> f64 {
 
 fn directed(a: &[Vec2], b: &[Vec2]) -> f64 {
     const STEP: f64 = 1e-3;
-    // Squared distances, one `sqrt` per sample (libm's `hypot` behind `Vec2::norm` is slow).
+    // Squared distances, one `sqrt` per sample.
     let dist = |p: Vec2| -> f64 {
         if b.len() == 1 {
-            return (p - b[0]).norm2().sqrt();
+            return p.dist(b[0]);
         }
         b.windows(2)
             .map(|w| (p - w[0].lerp(w[1], closest_param(w[0], w[1], p))).norm2())

@@ -73,14 +73,7 @@ pub(crate) fn closest_on_segment(shape: &Shape, a: Vec2, b: Vec2) -> (f64, f64, 
         (t, d, n)
     };
     match *shape {
-        // Inline (not `sdf_grad`): `sqrt` instead of libm's slower `hypot`, on the hottest path.
-        Shape::Circle { center, radius } => {
-            let t = closest_param(a, b, center);
-            let d = a.lerp(b, t) - center;
-            let len = d.norm2().sqrt();
-            let normal = if len > 0.0 { d * (1.0 / len) } else { Vec2::new(1.0, 0.0) };
-            (t, len - radius, normal)
-        }
+        Shape::Circle { center, .. } => at(closest_param(a, b, center)),
         // The distance to a convex set is convex along the segment; its minimum lies at an endpoint
         // or at the segment point closest to a corner (a segment–edge minimum in the interior of
         // both needs them parallel, where an endpoint is as close).

@@ -5,7 +5,7 @@
 //! `in_dilation = 2` convolves the zero-stuffed input (`x[i]` at `2i`, zeros between) without
 //! materialising the zeros: the upsampling (transposed) convolution.
 
-use super::{Acc, Mat, gemm_into, gemm_serial, input_slice, sum_over_chunks};
+use super::{Acc, Mat, gemm_into, gemm_serial, input_slice, min_len, sum_over_chunks};
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 use rayon::prelude::*;
 
@@ -67,7 +67,7 @@ fn gcd(a: usize, b: usize) -> usize {
 }
 
 #[derive(Clone, Copy, Debug)]
-struct Dims {
+pub(crate) struct Dims {
     b: usize,
     cin: usize,
     l: usize,
@@ -83,7 +83,17 @@ impl Dims {
         if cin != cin_w {
             candle_core::bail!("conv1d: input has {cin} channels, the kernel {cin_w}");
         }
-        Ok(Self { b, cin, l, cout, k, lout: g.out_len(l, k) })
+        Ok(Self::of(cin, b, l, cout, k, g))
+    }
+
+    /// An input `[cin, b, l]` and a kernel `[cout, cin, k]`.
+    pub(crate) fn of(cin: usize, b: usize, l: usize, cout: usize, k: usize, g: &ConvGeom) -> Self {
+        Self { b, cin, l, cout, k, lout: g.out_len(l, k) }
+    }
+
+    /// Output elements `[cout, b, lout]`.
+    pub(crate) fn out_len(&self) -> usize {
+        self.cout * self.n()
     }
 
     /// Columns of the im2col matrix (all samples' output positions).
@@ -224,7 +234,7 @@ thread_local! {
 fn with_im2col<R>(x: &[f32], d: Dims, g: &ConvGeom, f: impl FnOnce(&[f32]) -> R) -> R {
     COLS.with_borrow_mut(|cols| {
         cols.resize(d.cin * d.k * d.n(), 0.0);
-        cols.par_chunks_mut(d.n()).enumerate().for_each(|(row, out)| {
+        cols.par_chunks_mut(d.n()).with_min_len(min_len(d.cin * d.k)).enumerate().for_each(|(row, out)| {
             let (ci, kk) = (row / d.k, row % d.k);
             let (first, lo_step, i0, in_step, count) = g.taps(kk, d.l, d.lout);
             for b in 0..d.b {
@@ -248,6 +258,20 @@ fn with_im2col<R>(x: &[f32], d: Dims, g: &ConvGeom, f: impl FnOnce(&[f32]) -> R)
     })
 }
 
+/// `y [Cout, B·Lout] += W [Cout, Cin·K] · cols(x)` on raw slices (`y` holds the bias, or whatever
+/// the caller adds the convolution to): the forward of [`Conv1d`] and of the inference network.
+pub(crate) fn forward_into(x: &[f32], w: &[f32], y: &mut [f32], d: Dims, g: &ConvGeom) {
+    let n = d.n();
+    if let Some(p) = d.same_padding(g) {
+        shifted::forward(x, w, y, d, p);
+    } else {
+        with_im2col(x, d, g, |cols| {
+            let ck = d.cin * d.k;
+            gemm_into(d.cout, n, ck, y, (0, n, 1), Acc::Add, Mat::new(w, 0, ck, 1), Mat::new(cols, 0, n, 1));
+        });
+    }
+}
+
 /// `conv1d(x [Cin, B, L], w [Cout, Cin, K], bias [Cout]) → [Cout, B, Lout]`.
 pub(super) struct Conv1d(pub ConvGeom);
 
@@ -267,18 +291,9 @@ impl CustomOp3 for Conv1d {
     ) -> Result<(CpuStorage, Shape)> {
         let d = Dims::new(lx, lw, &self.0)?;
         let (x, w, bias) = (input_slice(sx, lx)?, input_slice(sw, lw)?, input_slice(sb, lb)?);
-        let n = d.n();
-        let mut y = vec![0f32; d.cout * n];
-        y.par_chunks_mut(n).zip(bias).for_each(|(row, &v)| row.fill(v));
-        // y[Cout, N] = bias + W[Cout, Cin·K] · cols[Cin·K, N]
-        if let Some(p) = d.same_padding(&self.0) {
-            shifted::forward(x, w, &mut y, d, p);
-        } else {
-            with_im2col(x, d, &self.0, |cols| {
-                let ck = d.cin * d.k;
-                gemm_into(d.cout, n, ck, &mut y, (0, n, 1), Acc::Add, Mat::new(w, 0, ck, 1), Mat::new(cols, 0, n, 1));
-            });
-        }
+        let mut y = vec![0f32; d.out_len()];
+        y.par_chunks_mut(d.n()).zip(bias).for_each(|(row, &v)| row.fill(v));
+        forward_into(x, w, &mut y, d, &self.0);
         Ok((CpuStorage::F32(y), Shape::from((d.cout, d.b, d.lout))))
     }
 

@@ -32,7 +32,7 @@ fn tanh_softplus(z: f32) -> (f32, f32) {
 
 /// Mish, `z · tanh(softplus z)` (exactly `z` above 20, where the tanh is 1 in f32).
 #[inline]
-fn mish(z: f32) -> f32 {
+pub(crate) fn mish(z: f32) -> f32 {
     z * tanh_softplus(z).0
 }
 
@@ -43,12 +43,40 @@ fn mish_grad(z: f32) -> f32 {
     t + z * (1.0 - t * t) * (n / (1.0 + n))
 }
 
-/// `o = mish(x · scale + shift)` over a row.
+/// `o = mish(x · scale + shift) + add` over a row.
 #[inline(always)]
-fn forward_row(o: &mut [f32], x: &[f32], scale: f32, shift: f32) {
+fn forward_row(o: &mut [f32], x: &[f32], scale: f32, shift: f32, add: f32) {
     for (y, &v) in o.iter_mut().zip(x) {
-        *y = mish(v * scale + shift);
+        *y = mish(v * scale + shift) + add;
     }
+}
+
+/// `o += mish(x · scale + shift)` over a row.
+#[inline(always)]
+fn accumulate_row(o: &mut [f32], x: &[f32], scale: f32, shift: f32) {
+    for (y, &v) in o.iter_mut().zip(x) {
+        *y += mish(v * scale + shift);
+    }
+}
+
+/// `(Σ (x − shift), Σ (x − shift)²)` over a row, sixteen lanes per sum so that it vectorises.
+#[inline(always)]
+fn moments_row(x: &[f32], shift: f32) -> (f32, f32) {
+    const W: usize = 16;
+    let (mut a, mut q) = ([0f32; W], [0f32; W]);
+    let full = x.len() / W * W;
+    for c in x[..full].chunks_exact(W) {
+        for i in 0..W {
+            let v = c[i] - shift;
+            a[i] += v;
+            q[i] += v * v;
+        }
+    }
+    for &v in &x[full..] {
+        a[0] += v - shift;
+        q[0] += (v - shift) * (v - shift);
+    }
+    (a.iter().sum(), q.iter().sum())
 }
 
 /// First backward pass over a row: `dxhat = dy · mish'(z) · γ` into `o`; returns
@@ -118,12 +146,48 @@ macro_rules! dispatch {
     };
 }
 
-dispatch!(forward_row_simd => forward_row(o: &mut [f32], x: &[f32], scale: f32, shift: f32) -> ());
+dispatch!(forward_row_simd => forward_row(o: &mut [f32], x: &[f32], scale: f32, shift: f32, add: f32) -> ());
+dispatch!(accumulate_row_simd => accumulate_row(o: &mut [f32], x: &[f32], scale: f32, shift: f32) -> ());
+dispatch!(moments_row_simd => moments_row(x: &[f32], shift: f32) -> (f32, f32));
 dispatch!(backward_row_simd => backward_row(o: &mut [f32], x: &[f32], dy: &[f32], mean: f32, rstd: f32, gamma: f32, beta: f32) -> [f32; 4]);
 dispatch!(finish_row_simd => finish_row(o: &mut [f32], x: &[f32], mean: f32, rstd: f32, m1: f32, m2: f32) -> ());
 
+/// What [`forward_into`] does with the destination.
 #[derive(Clone, Copy)]
-struct Dims {
+pub(crate) enum Epilogue<'a> {
+    /// `out = mish(·)`.
+    Set,
+    /// `out = mish(·) + add[c]` (the time embedding of a residual block, per channel).
+    AddChannel(&'a [f32]),
+    /// `out += mish(·)` (`out` holds a residual).
+    Accumulate,
+}
+
+/// `out (epilogue)= mish(group_norm(x) · γ + β)` on raw `[C, B, L]` slices, one task per group:
+/// the forward of [`GroupNormMish`] and of the inference network.
+pub(crate) fn forward_into(x: &[f32], out: &mut [f32], gamma: &[f32], beta: &[f32], d: Dims, eps: f64, epi: Epilogue) {
+    let block = d.cg * d.b * d.l;
+    let groups = out.len() / block.max(1);
+    out.par_chunks_mut(block).zip(x.par_chunks(block)).with_min_len(super::min_len(groups)).enumerate().for_each(|(g, (o, xs))| {
+        for b in 0..d.b {
+            let (mean, rstd) = d.stats(xs, b, eps);
+            for (j, r) in d.rows(b) {
+                let c = g * d.cg + j;
+                let scale = rstd * gamma[c];
+                let shift = beta[c] - mean * scale;
+                let (o, xr) = (&mut o[r.clone()], &xs[r]);
+                match epi {
+                    Epilogue::Set => forward_row_simd(o, xr, scale, shift, 0.0),
+                    Epilogue::AddChannel(add) => forward_row_simd(o, xr, scale, shift, add[c]),
+                    Epilogue::Accumulate => accumulate_row_simd(o, xr, scale, shift),
+                }
+            }
+        }
+    });
+}
+
+#[derive(Clone, Copy)]
+pub(crate) struct Dims {
     c: usize,
     b: usize,
     l: usize,
@@ -134,6 +198,11 @@ struct Dims {
 impl Dims {
     fn new(x: &Layout, groups: usize) -> Result<Self> {
         let (c, b, l) = x.shape().dims3()?;
+        Self::of(c, b, l, groups)
+    }
+
+    /// `[C, B, L]` in `groups` groups.
+    pub(crate) fn of(c: usize, b: usize, l: usize, groups: usize) -> Result<Self> {
         if groups == 0 || c % groups != 0 {
             candle_core::bail!("group norm: {groups} groups do not divide {c} channels");
         }
@@ -146,13 +215,12 @@ impl Dims {
     }
 
     /// Mean and 1/√(var + eps) of sample `b` in a group's block (per-row f32 sums of the
-    /// deviations from the row's first value, which vectorise, combined in f64).
+    /// deviations from the group's first value, which vectorise, combined in f64).
     fn stats(&self, block: &[f32], b: usize, eps: f64) -> (f32, f32) {
         let (mut s1, mut s2) = (0f64, 0f64);
         let shift = block[self.rows(b).next().map_or(0, |(_, r)| r.start)];
         for (_, r) in self.rows(b) {
-            let (a, q) =
-                block[r].iter().fold((0f32, 0f32), |(a, q), &v| (a + (v - shift), q + (v - shift) * (v - shift)));
+            let (a, q) = moments_row_simd(&block[r], shift);
             s1 += a as f64;
             s2 += q as f64;
         }
@@ -186,18 +254,7 @@ impl CustomOp3 for GroupNormMish {
         let d = Dims::new(lx, self.groups)?;
         let (x, gamma, beta) = (input_slice(sx, lx)?, input_slice(sg, lg)?, input_slice(sb, lb)?);
         let mut out = vec![0f32; x.len()];
-        let block = d.cg * d.b * d.l;
-        out.par_chunks_mut(block).zip(x.par_chunks(block)).enumerate().for_each(|(g, (o, xs))| {
-            for b in 0..d.b {
-                let (mean, rstd) = d.stats(xs, b, self.eps);
-                for (j, r) in d.rows(b) {
-                    let c = g * d.cg + j;
-                    let scale = rstd * gamma[c];
-                    let shift = beta[c] - mean * scale;
-                    forward_row_simd(&mut o[r.clone()], &xs[r], scale, shift);
-                }
-            }
-        });
+        forward_into(x, &mut out, gamma, beta, d, self.eps, Epilogue::Set);
         Ok((CpuStorage::F32(out), Shape::from((d.c, d.b, d.l))))
     }
 

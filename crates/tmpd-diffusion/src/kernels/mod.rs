@@ -10,12 +10,15 @@ mod conv1d;
 mod group_norm_mish;
 
 pub use conv1d::{ConvGeom, ConvPath};
+pub(crate) use conv1d::{Dims as ConvDims, forward_into as conv1d_into};
+pub(crate) use group_norm_mish::{Dims as NormDims, Epilogue, forward_into as group_norm_mish_into, mish as mish_f32};
 
 use candle_core::{CpuStorage, DType, Layout, Result, Tensor};
 use std::cell::Cell;
 
 thread_local! {
     static REFERENCE: Cell<bool> = const { Cell::new(false) };
+    static SERIAL: Cell<bool> = const { Cell::new(false) };
     static CONV_PATH: Cell<ConvPath> = const { Cell::new(ConvPath::Auto) };
 }
 
@@ -31,6 +34,26 @@ fn conv_path() -> ConvPath {
 /// Makes the kernels called from this thread use candle's ops instead (for comparisons).
 pub fn use_reference_ops(on: bool) {
     REFERENCE.set(on);
+}
+
+/// Runs `f` with this thread's kernels on this thread only (no inner parallel loops): for callers
+/// that split the work across the threads themselves (the inference network splits its batch).
+pub(crate) fn serial<R>(f: impl FnOnce() -> R) -> R {
+    let before = SERIAL.replace(true);
+    let r = f();
+    SERIAL.set(before);
+    r
+}
+
+/// The threads a kernel's parallel loop may use.
+fn threads() -> usize {
+    if SERIAL.get() { 1 } else { rayon::current_num_threads() }
+}
+
+/// The `with_min_len` of a kernel's parallel loop over `n` items: all on this thread when
+/// [`serial`].
+fn min_len(n: usize) -> usize {
+    if SERIAL.get() { n.max(1) } else { 1 }
 }
 
 fn fast(x: &Tensor) -> bool {
@@ -90,7 +113,7 @@ fn gemm_into(
     lhs: Mat,
     rhs: Mat,
 ) {
-    let threads = rayon::current_num_threads();
+    let threads = threads();
     let par = if threads > 1 { gemm::Parallelism::Rayon(threads) } else { gemm::Parallelism::None };
     gemm_with(m, n, k, dst, dst_view, acc, lhs, rhs, par);
 }

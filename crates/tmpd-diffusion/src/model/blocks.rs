@@ -33,10 +33,10 @@ pub fn conv(layer: &Conv1d, x: &Tensor) -> Result<Tensor> {
 /// Conv1d → GroupNorm → Mish.
 #[derive(Clone, Debug)]
 pub struct Conv1dBlock {
-    conv: Conv1d,
-    gamma: Tensor,
-    beta: Tensor,
-    groups: usize,
+    pub(super) conv: Conv1d,
+    pub(super) gamma: Tensor,
+    pub(super) beta: Tensor,
+    pub(super) groups: usize,
 }
 
 impl Conv1dBlock {
@@ -59,9 +59,9 @@ impl Module for Conv1dBlock {
 /// Two conv blocks with the time embedding added after the first, plus a 1×1 residual.
 #[derive(Clone, Debug)]
 pub struct ResidualTemporalBlock {
-    blocks: [Conv1dBlock; 2],
-    time_mlp: Linear,
-    residual: Option<Conv1d>,
+    pub(super) blocks: [Conv1dBlock; 2],
+    pub(super) time_mlp: Linear,
+    pub(super) residual: Option<Conv1d>,
 }
 
 impl ResidualTemporalBlock {
@@ -97,8 +97,8 @@ impl ResidualTemporalBlock {
 /// transposed-convolution layout `[in, out, k]`.
 #[derive(Clone, Debug)]
 pub struct Upsample1d {
-    weight: Tensor,
-    bias: Tensor,
+    pub(super) weight: Tensor,
+    pub(super) bias: Tensor,
 }
 
 impl Upsample1d {

@@ -4,8 +4,10 @@
 //! `forward`; weight names follow the fields (`downs.0.0.blocks.0.block.0.weight`, ...).
 
 mod blocks;
+mod inference;
 
 pub use blocks::{Conv1dBlock, ResidualTemporalBlock, Upsample1d, conv, mish, sinusoidal_embedding};
+pub use inference::InferenceUnet;
 
 use candle_core::{Module, Result, Tensor};
 use candle_nn::{Conv1d, Linear, VarBuilder};
