@@ -261,14 +261,48 @@ impl Trainer {
         let idx = self.batch(self.step);
         let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(self.cfg.seed ^ 0x7EA1, self.step as u64));
         let (x, t, eps) = self.noised(&idx, &mut rng)?;
-        let loss = self.loss(&self.net, &x, &t, &eps)?;
-        let grads = loss.backward()?;
+        // The batch's two halves go forward and backward side by side, each on one thread's
+        // kernels (as the sampler's network splits its batch): faster than every layer on all
+        // threads, and the same result on any number of threads. The loss is the mean over the
+        // batch, so each half's gradient counts by its share.
+        let n = idx.len();
+        let halves = [(0, n / 2), (n / 2, n - n / 2)];
+        let half = |(start, len): (usize, usize)| -> Result<Option<(f32, candle_core::backprop::GradStore)>> {
+            if len == 0 {
+                return Ok(None);
+            }
+            crate::kernels::serial(|| {
+                let part = |v: &Tensor| v.narrow(0, start, len);
+                let loss = self.loss(&self.net, &part(&x)?, &part(&t)?, &part(&eps)?)?;
+                Ok(Some((loss.to_scalar::<f32>()?, loss.backward()?)))
+            })
+        };
+        let (a, b) = rayon::join(|| half(halves[0]), || half(halves[1]));
+        let parts: Vec<(f32, f32, candle_core::backprop::GradStore)> = [(a?, halves[0].1), (b?, halves[1].1)]
+            .into_iter()
+            .filter_map(|(r, len)| r.map(|(l, g)| (l, len as f32 / n as f32, g)))
+            .collect();
+        let loss: f32 = parts.iter().map(|(l, w, _)| l * w).sum();
         let vars = named(&self.vars)?;
         // Clipping, Adam and EMA as plain loops over the values: as candle ops they were ~10 small
         // tensor ops per parameter tensor (148 of them), ~90 ms of a 450 ms step.
         let flat = |t: &Tensor| t.flatten_all()?.to_vec1::<f32>();
-        let gs: Vec<Option<Vec<f32>>> =
-            vars.iter().map(|(_, v)| grads.get(v).map(flat).transpose()).collect::<Result<_>>()?;
+        let gs: Vec<Option<Vec<f32>>> = vars
+            .iter()
+            .map(|(_, v)| {
+                let mut sum: Option<Vec<f32>> = None;
+                for (_, w, grads) in &parts {
+                    if let Some(g) = grads.get(v) {
+                        let g = flat(g)?;
+                        match &mut sum {
+                            Some(s) => s.iter_mut().zip(&g).for_each(|(s, g)| *s += w * g),
+                            None => sum = Some(g.iter().map(|g| w * g).collect()),
+                        }
+                    }
+                }
+                Ok(sum)
+            })
+            .collect::<Result<_>>()?;
         let sq: f64 = gs.iter().flatten().flat_map(|g| g.iter()).map(|&x| (x as f64) * (x as f64)).sum();
         let scale = if sq.sqrt() > self.cfg.clip { (self.cfg.clip / sq.sqrt()) as f32 } else { 1.0 };
         self.adam.t += 1;
@@ -296,7 +330,7 @@ impl Trainer {
             ev.set(&Tensor::from_vec(pe, v.dims(), &self.device)?)?;
         }
         self.step += 1;
-        loss.to_scalar::<f32>()
+        Ok(loss)
     }
 
     /// Validation loss of the EMA weights, with fixed noise (comparable across calls).

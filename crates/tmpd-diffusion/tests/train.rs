@@ -111,3 +111,19 @@ fn a_resumed_run_equals_an_uninterrupted_one() {
     assert_eq!(c.step, 6);
     assert!(a.ema_safetensors().unwrap() == c.ema_safetensors().unwrap(), "same weights after resuming");
 }
+
+#[test]
+fn training_gives_the_same_weights_on_any_number_of_threads() {
+    let (unet, data) = tiny();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut t = Trainer::new(&unet, &cfg(), data.clone()).unwrap();
+            for _ in 0..3 {
+                t.train_step().unwrap();
+            }
+            t.ema_safetensors().unwrap()
+        })
+    };
+    assert!(run(1) == run(3), "the batch split and the kernels do not depend on the thread count");
+}

@@ -38,7 +38,7 @@ pub fn use_reference_ops(on: bool) {
 
 /// Runs `f` with this thread's kernels on this thread only (no inner parallel loops): for callers
 /// that split the work across the threads themselves (the inference network splits its batch).
-pub(crate) fn serial<R>(f: impl FnOnce() -> R) -> R {
+pub fn serial<R>(f: impl FnOnce() -> R) -> R {
     let before = SERIAL.replace(true);
     let r = f();
     SERIAL.set(before);
@@ -124,7 +124,7 @@ fn gemm_into(
 /// samples' positions) needs this to use more than one core.
 fn sum_over_chunks(k: usize, len: usize, f: impl Fn(usize, usize, &mut [f32]) + Sync) -> Vec<f32> {
     use rayon::prelude::*;
-    let parts = rayon::current_num_threads().clamp(1, k.max(1));
+    let parts = threads().clamp(1, k.max(1));
     (0..parts)
         .into_par_iter()
         .map(|i| {
