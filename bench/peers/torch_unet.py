@@ -339,7 +339,8 @@ def time_torch(forward_runs, train_runs):
 
 
 def time_ours(forward_runs, train_runs):
-    env = dict(os.environ, RAYON_NUM_THREADS=str(THREADS))
+    # One candle thread, as the tmpd binary sets it (candle's own pool spin-waits between ops).
+    env = dict(os.environ, RAYON_NUM_THREADS=str(THREADS), CANDLE_NUM_THREADS=os.environ.get("CANDLE_NUM_THREADS", "1"))
     cmd = [
         "cargo", "run", "--release", "-q", "-p", "tmpd-diffusion", "--example", "network_timing", "--",
         "--forward-runs", str(forward_runs), "--train-runs", str(train_runs),

@@ -8,7 +8,8 @@
 //! - forward + backward alone at B = 128 (what the `network` bench calls a training step).
 //!
 //! Medians after warm-up, on `RAYON_NUM_THREADS` threads (2 when unset):
-//! `cargo run --release -p tmpd-diffusion --example network_timing [-- --forward-runs 30 --train-runs 11]`
+//! `CANDLE_NUM_THREADS=1 cargo run --release -p tmpd-diffusion --example network_timing [-- --forward-runs 30
+//! --train-runs 11]` (one candle thread, as the `tmpd` binary sets it).
 
 use candle_core::{DType, Device, Result, Tensor};
 use candle_nn::{VarBuilder, VarMap};

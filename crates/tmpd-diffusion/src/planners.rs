@@ -18,7 +18,8 @@ pub fn smoothness(traj: &[Vec2]) -> f64 {
     traj.windows(3).map(|w| (w[2] - w[1] * 2.0 + w[0]).norm()).sum::<f64>() / (dt * dt)
 }
 
-/// The guided samples of one query.
+/// The guided samples of one query, over all its batches.
+#[derive(Default)]
 struct Batch {
     /// World coordinates.
     samples: Vec<Vec<Vec2>>,
@@ -28,25 +29,30 @@ struct Batch {
     retries: usize,
 }
 
-/// Samples until a batch has a collision-free sample or the retries are spent.
-fn collision_free_samples(
-    model: &DiffusionModel,
-    cfg: &SamplerConfig,
-    req: &PlanRequest,
-    rng: &mut dyn Rng,
-) -> Result<Batch, PlanError> {
-    let sreq = SampleRequest { scene: req.scene, robot_radius: req.robot_radius, start: req.start, goal: req.goal };
-    let mut retry = 0;
-    loop {
+impl Batch {
+    /// Adds one batch of guided samples.
+    fn draw(&mut self, model: &DiffusionModel, cfg: &SamplerConfig, req: &PlanRequest, rng: &mut dyn Rng) -> Result<(), PlanError> {
+        let sreq = SampleRequest { scene: req.scene, robot_radius: req.robot_radius, start: req.start, goal: req.goal };
         let samples = sample(model, &model.schedule, model.normalizer(), &sreq, cfg, rng)
             .map_err(|e| PlanError::NoPath(format!("sampling failed: {e}")))?;
-        let free: Vec<usize> = (0..samples.len())
-            .filter(|&i| samples[i].windows(2).all(|w| req.scene.segment_is_free(w[0], w[1], req.robot_radius)))
-            .collect();
-        if !free.is_empty() || retry >= cfg.retries {
-            return Ok(Batch { samples, free, retries: retry });
+        for s in samples {
+            if s.windows(2).all(|w| req.scene.segment_is_free(w[0], w[1], req.robot_radius)) {
+                self.free.push(self.samples.len());
+            }
+            self.samples.push(s);
         }
-        retry += 1;
+        Ok(())
+    }
+
+    /// Draws batches until one has a collision-free sample or the retries are spent.
+    fn until_free(model: &DiffusionModel, cfg: &SamplerConfig, req: &PlanRequest, rng: &mut dyn Rng) -> Result<Self, PlanError> {
+        let mut batch = Self::default();
+        batch.draw(model, cfg, req, rng)?;
+        while batch.free.is_empty() && batch.retries < cfg.retries {
+            batch.retries += 1;
+            batch.draw(model, cfg, req, rng)?;
+        }
+        Ok(batch)
     }
 }
 
@@ -79,12 +85,12 @@ impl Planner for MpdPlanner {
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
         req.validate()?;
         let clock = stop.start();
-        let Batch { samples, free, retries } = collision_free_samples(&self.model, &self.cfg, req, rng)?;
+        let Batch { samples, free, retries } = Batch::until_free(&self.model, &self.cfg, req, rng)?;
         let cost = |t: &Vec<Vec2>| polyline_length(t) + self.smoothness_weight * smoothness(t);
         let best = free.iter().map(|&i| &samples[i]).min_by(|a, b| cost(a).total_cmp(&cost(b)));
         let stats = PlanStats {
             time_s: clock.elapsed_s(),
-            iterations: self.cfg.samples * (1 + retries),
+            iterations: samples.len(),
             nodes: free.len(),
             restarts: retries,
         };
@@ -141,14 +147,24 @@ impl Planner for TmpdPlanner {
                 &own
             }
         };
-        let Batch { samples, free, retries } = collision_free_samples(&self.model, &self.cfg, req, rng)?;
-        let candidates: Vec<Vec<Vec2>> = free.iter().map(|&i| samples[i].clone()).collect();
-        let selection =
-            backend::select(tether, &candidates, &self.backend)?.ok_or_else(|| no_free_sample(samples.len()))?;
+        // Retries (ours, not the paper's) also when every candidate fails the veto: the pool grows
+        // by a fresh batch, whose new noise may hold a class that does not tangle.
+        let mut batch = Batch::until_free(&self.model, &self.cfg, req, rng)?;
+        let (candidates, selection) = loop {
+            let candidates: Vec<Vec<Vec2>> = batch.free.iter().map(|&i| batch.samples[i].clone()).collect();
+            let selection = backend::select(tether, &candidates, &self.backend)?
+                .ok_or_else(|| no_free_sample(batch.samples.len()))?;
+            if selection.tangle_free || batch.retries >= self.cfg.retries {
+                break (candidates, selection);
+            }
+            batch.retries += 1;
+            batch.draw(&self.model, &self.cfg, req, rng)?;
+        };
+        let Batch { samples, free, retries } = batch;
         let path = candidates[selection.candidate].clone();
         let stats = PlanStats {
             time_s: clock.elapsed_s(),
-            iterations: self.cfg.samples * (1 + retries),
+            iterations: samples.len(),
             nodes: selection.classes.len(),
             restarts: retries,
         };

@@ -40,9 +40,10 @@ pub struct SamplerConfig {
     /// up to this many more cost-gradient steps, without the network, until it is collision-free.
     /// 0 = the paper's schedules exactly.
     pub repair_steps: usize,
-    /// Ours, not the paper's: fresh batches the planners draw while no sample of the last one is
+    /// Ours, not the paper's: fresh batches the planners draw while no sample so far is
     /// collision-free (most failures are samples routed through gaps too narrow for the robot,
-    /// between obstacles the model never saw; new noise can route them elsewhere). 0 = the paper.
+    /// between obstacles the model never saw; new noise can route them elsewhere) and, for TMPD,
+    /// while every candidate so far fails the tangle veto. 0 = the paper.
     pub retries: usize,
     /// Guidance costs.
     pub costs: CostConfig,

@@ -227,12 +227,22 @@ mod shifted {
 
 thread_local! {
     /// The im2col matrix, reused: a fresh multi-megabyte buffer per call costs page faults.
-    static COLS: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+    static COLS: std::cell::Cell<Vec<f32>> = const { std::cell::Cell::new(Vec::new()) };
+}
+
+/// Runs `f` on this thread's reusable column buffer. Taken out of the thread-local for the call,
+/// not borrowed: while `f` waits on a parallel loop, rayon may run another task on this thread
+/// (the other half of a split batch) that needs a buffer too; it then gets a fresh one.
+fn with_cols<R>(f: impl FnOnce(&mut Vec<f32>) -> R) -> R {
+    let mut cols = COLS.take();
+    let r = f(&mut cols);
+    COLS.set(cols);
+    r
 }
 
 /// Runs `f` on `cols[(ci·K + kk), (b·Lout + lo)] = x[ci, b, source(lo, kk)]` (0 where none).
 fn with_im2col<R>(x: &[f32], d: Dims, g: &ConvGeom, f: impl FnOnce(&[f32]) -> R) -> R {
-    COLS.with_borrow_mut(|cols| {
+    with_cols(|cols| {
         cols.resize(d.cin * d.k * d.n(), 0.0);
         cols.par_chunks_mut(d.n()).with_min_len(min_len(d.cin * d.k)).enumerate().for_each(|(row, out)| {
             let (ci, kk) = (row / d.k, row % d.k);
@@ -292,7 +302,7 @@ impl CustomOp3 for Conv1d {
         let d = Dims::new(lx, lw, &self.0)?;
         let (x, w, bias) = (input_slice(sx, lx)?, input_slice(sw, lw)?, input_slice(sb, lb)?);
         let mut y = vec![0f32; d.out_len()];
-        y.par_chunks_mut(d.n()).zip(bias).for_each(|(row, &v)| row.fill(v));
+        y.par_chunks_mut(d.n()).with_min_len(min_len(d.cout)).zip(bias).for_each(|(row, &v)| row.fill(v));
         forward_into(x, w, &mut y, d, &self.0);
         Ok((CpuStorage::F32(y), Shape::from((d.cout, d.b, d.lout))))
     }
@@ -356,12 +366,12 @@ impl CustomOp3 for Conv1dBackward {
             dw.copy_from_slice(&sum);
         });
         // dcols[Cin·K, N] = Wᵀ · gm
-        COLS.with_borrow_mut(|dcols| {
+        with_cols(|dcols| {
             dcols.resize(ck * n, 0.0);
             gemm_into(ck, n, d.cout, dcols, (0, n, 1), Acc::Set, Mat::new(w, 0, 1, ck), Mat::new(gm, 0, n, 1));
             // col2im, one input channel per task.
             let taps: Vec<_> = (0..d.k).map(|kk| self.0.taps(kk, d.l, d.lout)).collect();
-            dx.par_chunks_mut(d.b * d.l).enumerate().for_each(|(ci, dxc)| {
+            dx.par_chunks_mut(d.b * d.l).with_min_len(min_len(d.cin)).enumerate().for_each(|(ci, dxc)| {
                 for b in 0..d.b {
                     let row = &mut dxc[b * d.l..][..d.l];
                     for (kk, &(first, lo_step, i0, in_step, count)) in taps.iter().enumerate() {

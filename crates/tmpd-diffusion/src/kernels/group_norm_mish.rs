@@ -307,6 +307,7 @@ impl CustomOp3 for GroupNormMishBackward {
         dx.par_chunks_mut(block)
             .zip(x.par_chunks(block).zip(dy.par_chunks(block)))
             .zip(dgamma.par_chunks_mut(d.cg).zip(dbeta.par_chunks_mut(d.cg)))
+            .with_min_len(super::min_len(self.groups))
             .enumerate()
             .for_each(|(g, ((dxs, (xs, dys)), (dg, dbt)))| {
                 for b in 0..d.b {
