@@ -14,8 +14,8 @@
 use candle_core::{DType, Device, Result, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use std::time::Instant;
-use tmpd_diffusion::train::{TrainConfig, TrainData, Trainer, init_weights};
 use tmpd_diffusion::model::InferenceUnet;
+use tmpd_diffusion::train::{TrainConfig, TrainData, Trainer, init_weights};
 use tmpd_diffusion::{TemporalUnet, UnetConfig};
 
 /// Median wall time of `runs` calls of `f` after `warmup` untimed ones, in ms.

@@ -31,7 +31,13 @@ struct Batch {
 
 impl Batch {
     /// Adds one batch of guided samples.
-    fn draw(&mut self, model: &DiffusionModel, cfg: &SamplerConfig, req: &PlanRequest, rng: &mut dyn Rng) -> Result<(), PlanError> {
+    fn draw(
+        &mut self,
+        model: &DiffusionModel,
+        cfg: &SamplerConfig,
+        req: &PlanRequest,
+        rng: &mut dyn Rng,
+    ) -> Result<(), PlanError> {
         let sreq = SampleRequest { scene: req.scene, robot_radius: req.robot_radius, start: req.start, goal: req.goal };
         let samples = sample(model, &model.schedule, model.normalizer(), &sreq, cfg, rng)
             .map_err(|e| PlanError::NoPath(format!("sampling failed: {e}")))?;
@@ -45,7 +51,12 @@ impl Batch {
     }
 
     /// Draws batches until one has a collision-free sample or the retries are spent.
-    fn until_free(model: &DiffusionModel, cfg: &SamplerConfig, req: &PlanRequest, rng: &mut dyn Rng) -> Result<Self, PlanError> {
+    fn until_free(
+        model: &DiffusionModel,
+        cfg: &SamplerConfig,
+        req: &PlanRequest,
+        rng: &mut dyn Rng,
+    ) -> Result<Self, PlanError> {
         let mut batch = Self::default();
         batch.draw(model, cfg, req, rng)?;
         while batch.free.is_empty() && batch.retries < cfg.retries {
@@ -88,12 +99,8 @@ impl Planner for MpdPlanner {
         let Batch { samples, free, retries } = Batch::until_free(&self.model, &self.cfg, req, rng)?;
         let cost = |t: &Vec<Vec2>| polyline_length(t) + self.smoothness_weight * smoothness(t);
         let best = free.iter().map(|&i| &samples[i]).min_by(|a, b| cost(a).total_cmp(&cost(b)));
-        let stats = PlanStats {
-            time_s: clock.elapsed_s(),
-            iterations: samples.len(),
-            nodes: free.len(),
-            restarts: retries,
-        };
+        let stats =
+            PlanStats { time_s: clock.elapsed_s(), iterations: samples.len(), nodes: free.len(), restarts: retries };
         match best {
             Some(path) => Ok(PlanOutcome { path: path.clone(), stats }),
             None => Err(no_free_sample(samples.len())),

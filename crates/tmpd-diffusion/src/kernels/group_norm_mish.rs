@@ -168,22 +168,24 @@ pub(crate) enum Epilogue<'a> {
 pub(crate) fn forward_into(x: &[f32], out: &mut [f32], gamma: &[f32], beta: &[f32], d: Dims, eps: f64, epi: Epilogue) {
     let block = d.cg * d.b * d.l;
     let groups = out.len() / block.max(1);
-    out.par_chunks_mut(block).zip(x.par_chunks(block)).with_min_len(super::min_len(groups)).enumerate().for_each(|(g, (o, xs))| {
-        for b in 0..d.b {
-            let (mean, rstd) = d.stats(xs, b, eps);
-            for (j, r) in d.rows(b) {
-                let c = g * d.cg + j;
-                let scale = rstd * gamma[c];
-                let shift = beta[c] - mean * scale;
-                let (o, xr) = (&mut o[r.clone()], &xs[r]);
-                match epi {
-                    Epilogue::Set => forward_row_simd(o, xr, scale, shift, 0.0),
-                    Epilogue::AddChannel(add) => forward_row_simd(o, xr, scale, shift, add[c]),
-                    Epilogue::Accumulate => accumulate_row_simd(o, xr, scale, shift),
+    out.par_chunks_mut(block).zip(x.par_chunks(block)).with_min_len(super::min_len(groups)).enumerate().for_each(
+        |(g, (o, xs))| {
+            for b in 0..d.b {
+                let (mean, rstd) = d.stats(xs, b, eps);
+                for (j, r) in d.rows(b) {
+                    let c = g * d.cg + j;
+                    let scale = rstd * gamma[c];
+                    let shift = beta[c] - mean * scale;
+                    let (o, xr) = (&mut o[r.clone()], &xs[r]);
+                    match epi {
+                        Epilogue::Set => forward_row_simd(o, xr, scale, shift, 0.0),
+                        Epilogue::AddChannel(add) => forward_row_simd(o, xr, scale, shift, add[c]),
+                        Epilogue::Accumulate => accumulate_row_simd(o, xr, scale, shift),
+                    }
                 }
             }
-        }
-    });
+        },
+    );
 }
 
 #[derive(Clone, Copy)]

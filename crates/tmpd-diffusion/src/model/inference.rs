@@ -27,13 +27,17 @@ struct Dense {
 
 impl Dense {
     fn new(layer: &candle_nn::Linear) -> Result<Self> {
-        let (_, inp) = layer.weight().dims2()?;
-        let b = layer.bias().map(values).transpose()?.unwrap_or_default();
+        let (out, inp) = layer.weight().dims2()?;
+        let b = layer.bias().map(values).transpose()?.unwrap_or_else(|| vec![0.0; out]);
         Ok(Self { w: values(layer.weight())?, b, inp })
     }
 
     fn apply(&self, x: &[f32]) -> Vec<f32> {
-        self.b.iter().enumerate().map(|(o, &b)| b + self.w[o * self.inp..][..self.inp].iter().zip(x).map(|(w, x)| w * x).sum::<f32>()).collect()
+        self.b
+            .iter()
+            .enumerate()
+            .map(|(o, &b)| b + self.w[o * self.inp..][..self.inp].iter().zip(x).map(|(w, x)| w * x).sum::<f32>())
+            .collect()
     }
 }
 
@@ -95,7 +99,15 @@ impl Block {
     }
 
     /// `out (epi)= mish(norm(conv(x)))`, with `pre` as scratch for the convolution.
-    fn apply(&self, x: &[f32], b: usize, l: usize, pre: &mut Vec<f32>, out: &mut Vec<f32>, epi: Epilogue) -> Result<()> {
+    fn apply(
+        &self,
+        x: &[f32],
+        b: usize,
+        l: usize,
+        pre: &mut Vec<f32>,
+        out: &mut Vec<f32>,
+        epi: Epilogue,
+    ) -> Result<()> {
         let l = self.conv.apply(x, b, l, pre);
         if !matches!(epi, Epilogue::Accumulate) {
             out.resize(pre.len(), 0.0);
@@ -224,27 +236,31 @@ impl InferenceUnet {
     /// [`Self::forward`] of one part of the batch, on the calling thread's kernels.
     fn forward_part(&self, x: &[f32], batch: usize, t: usize) -> Result<Vec<f32>> {
         let (h, d) = (self.cfg.horizon, self.cfg.state_dim);
-        let mut s = self.scratch.lock().map_err(|_| candle_core::Error::Msg("U-Net scratch poisoned".into()))?.pop().unwrap_or_default();
+        let mut s = self
+            .scratch
+            .lock()
+            .map_err(|_| candle_core::Error::Msg("U-Net scratch poisoned".into()))?
+            .pop()
+            .unwrap_or_default();
         let temb = self.time_embedding(t);
         // Channel-major [d, B, H].
         s.a.clear();
         s.a.extend((0..d).flat_map(|c| (0..batch * h).map(move |i| x[i * d + c])));
         let mut l = h;
         let mut skips = std::mem::take(&mut s.skips);
-        for (i, (res, down)) in self.downs.iter().enumerate() {
-            let mut cur = std::mem::take(&mut s.a);
-            let mut next = std::mem::take(&mut s.b);
+        skips.resize_with(self.downs.len(), Vec::new);
+        for ((res, down), skip) in self.downs.iter().zip(skips.iter_mut()) {
+            let (mut cur, mut next) = (std::mem::take(&mut s.a), std::mem::take(&mut s.b));
             res[0].apply(&cur, batch, l, &temb, &mut s, &mut next)?;
-            res[1].apply(&next, batch, l, &temb, &mut s, &mut cur)?;
-            let skip = skips.get_mut(i).map(std::mem::take).unwrap_or_default();
-            let skip = std::mem::replace(&mut cur, skip);
-            if let Some(down) = down {
-                l = down.apply(&skip, batch, l, &mut cur);
-            } else {
-                cur.clear();
-                cur.extend_from_slice(&skip);
+            // The level's output is its skip connection.
+            res[1].apply(&next, batch, l, &temb, &mut s, skip)?;
+            match down {
+                Some(down) => l = down.apply(skip, batch, l, &mut cur),
+                None => {
+                    cur.clear();
+                    cur.extend_from_slice(skip);
+                }
             }
-            if i < skips.len() { skips[i] = skip } else { skips.push(skip) }
             (s.a, s.b) = (cur, next);
         }
         for res in &self.mid {
@@ -266,7 +282,8 @@ impl InferenceUnet {
         let mut pre = std::mem::take(&mut s.pre);
         self.final_block.apply(&cur, batch, l, &mut pre, &mut next, Epilogue::Set)?;
         self.final_conv.apply(&next, batch, l, &mut pre);
-        let y: Vec<f32> = (0..batch * h).flat_map(|i| (0..d).map(move |c| (i, c))).map(|(i, c)| pre[c * batch * h + i]).collect();
+        let y: Vec<f32> =
+            (0..batch * h).flat_map(|i| (0..d).map(move |c| (i, c))).map(|(i, c)| pre[c * batch * h + i]).collect();
         (s.a, s.b, s.pre, s.skips) = (cur, next, pre, skips);
         if let Ok(mut pool) = self.scratch.lock() {
             pool.push(s);

@@ -166,21 +166,32 @@ fn ablation(a: &Ablation) -> Result<()> {
     let mut table = String::from(
         "| Hyperparameter | Value | Trials | Collision-free reach | Tangle-free | Time/step (s) | Smoothness |\n|---|---|---|---|---|---|---|\n",
     );
+    // The sweeps share their default value: a setting equal to one already run reuses its trials
+    // (same config, same seed: the same run) instead of running them again.
+    let mut runs: Vec<(SamplerConfig, Vec<tmpd_bench::TrialRecord>)> = Vec::new();
     for sweep in &sweeps {
         let (field, values) =
             sweep.split_once('=').with_context(|| format!("--sweep '{sweep}': expected FIELD=v1,v2,..."))?;
         for value in values.split(',').map(str::trim) {
             let sampler = with_field(&SamplerConfig::tmpd(), field, value)?;
+            let same = runs.iter().find(|r| r.0 == sampler).map(|r| r.1.clone());
             let mut planners = c.planners.clone();
             planners.get_or_insert_with(|| "tmpd".into());
             let spec = spec(
                 &Common { planners, out: c.out.clone(), model: c.model.clone(), ..*c },
                 "tmpd",
                 LifelongConfig::default(),
-                Some(sampler),
+                Some(sampler.clone()),
             )?;
-            let dir = c.out.join(format!("{field}={value}"));
-            let records = execute(&spec, &dir, &format!("{field}={value}"))?;
+            let records = match same {
+                Some(records) => records,
+                None => {
+                    let dir = c.out.join(format!("{field}={value}"));
+                    let records = execute(&spec, &dir, &format!("{field}={value}"))?;
+                    runs.push((sampler, records.clone()));
+                    records
+                }
+            };
             let all: Vec<&tmpd_bench::TrialRecord> = records.iter().collect();
             let m = report::summarize(&all, spec.cfg.smoothness_points);
             table += &format!(
