@@ -10,6 +10,7 @@ use candle_core::{DType, Device, Result, Tensor, Var};
 use candle_nn::{VarBuilder, VarMap};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use tmpd_geom::derive_seed;
@@ -266,22 +267,17 @@ impl Trainer {
         // threads, and the same result on any number of threads. The loss is the mean over the
         // batch, so each half's gradient counts by its share.
         let n = idx.len();
-        let halves = [(0, n / 2), (n / 2, n - n / 2)];
-        let half = |(start, len): (usize, usize)| -> Result<Option<(f32, candle_core::backprop::GradStore)>> {
-            if len == 0 {
-                return Ok(None);
-            }
-            crate::kernels::serial(|| {
-                let part = |v: &Tensor| v.narrow(0, start, len);
-                let loss = self.loss(&self.net, &part(&x)?, &part(&t)?, &part(&eps)?)?;
-                Ok(Some((loss.to_scalar::<f32>()?, loss.backward()?)))
+        let halves: Vec<(usize, usize)> = [(0, n / 2), (n / 2, n - n / 2)].into_iter().filter(|h| h.1 > 0).collect();
+        let parts: Vec<(f32, f32, candle_core::backprop::GradStore)> = halves
+            .par_iter()
+            .map(|&(start, len)| {
+                crate::kernels::serial(|| {
+                    let part = |v: &Tensor| v.narrow(0, start, len);
+                    let loss = self.loss(&self.net, &part(&x)?, &part(&t)?, &part(&eps)?)?;
+                    Ok((loss.to_scalar::<f32>()?, len as f32 / n as f32, loss.backward()?))
+                })
             })
-        };
-        let (a, b) = rayon::join(|| half(halves[0]), || half(halves[1]));
-        let parts: Vec<(f32, f32, candle_core::backprop::GradStore)> = [(a?, halves[0].1), (b?, halves[1].1)]
-            .into_iter()
-            .filter_map(|(r, len)| r.map(|(l, g)| (l, len as f32 / n as f32, g)))
-            .collect();
+            .collect::<Result<_>>()?;
         let loss: f32 = parts.iter().map(|(l, w, _)| l * w).sum();
         let vars = named(&self.vars)?;
         // Clipping, Adam and EMA as plain loops over the values: as candle ops they were ~10 small

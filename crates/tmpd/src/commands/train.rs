@@ -63,12 +63,9 @@ fn read_checkpoint(dir: &Path) -> Result<Option<Checkpoint>> {
 
 /// The weights and config of `--init` (the config is the `.json` beside the weights).
 fn read_init(path: &Path) -> Result<(Vec<u8>, ModelConfig)> {
-    let weights = std::fs::read(path).with_context(|| format!("cannot read model {}", path.display()))?;
-    let cpath = path.with_extension("json");
-    let text =
-        std::fs::read_to_string(&cpath).with_context(|| format!("cannot read model config {}", cpath.display()))?;
-    let cfg: ModelConfig =
-        serde_json::from_str(&text).with_context(|| format!("invalid model config {}", cpath.display()))?;
+    let (weights, text) = crate::model::read_files(path)?;
+    let cfg: ModelConfig = serde_json::from_str(&text)
+        .with_context(|| format!("invalid model config {}", path.with_extension("json").display()))?;
     Ok((weights, cfg))
 }
 
