@@ -4,7 +4,7 @@
 //! `VARIANTS='[["mpd", {}], ["final30", {"final_steps": 30}]]' cargo run --release -p tmpd-bench
 //! --example sample_quality -- [QUERIES] [MODEL.safetensors]` — each variant patches MPD's
 //! `SamplerConfig` (`costs` fields too). `CHECK=r`: the collision radius (0.05); `BASE=1`: sample on
-//! the training map itself instead; `DUMP=DIR`: write each query's scene and samples there.
+//! the training map itself instead; `DUMP=DIR`: write each query's scene and samples there. Prints the queries without a free sample.
 #![allow(clippy::unwrap_used)]
 
 use rand::SeedableRng;
@@ -43,6 +43,7 @@ fn main() {
     let cfg = LifelongConfig::default();
     for (name, sc) in &variants {
         let (mut free_frac, mut ok, mut time, mut ran) = (0.0, 0, 0.0, 0);
+        let mut failed = Vec::new();
         for i in 0..n {
             let (mut scene, anchor, goals) = make_trial(&cfg, 0, i).unwrap();
             if std::env::var("BASE").is_ok() {
@@ -69,6 +70,9 @@ fn main() {
             let free = s.iter().filter(|tr| tr.windows(2).all(|w| scene.segment_is_free(w[0], w[1], check))).count();
             free_frac += free as f64 / s.len() as f64;
             ok += usize::from(free > 0);
+            if free == 0 {
+                failed.push(i);
+            }
         }
         let ran_f = ran.max(1) as f64;
         println!(
@@ -77,5 +81,6 @@ fn main() {
             100.0 * free_frac / ran_f,
             time / ran_f
         );
+        println!("{:24} no free sample: {failed:?}", "");
     }
 }

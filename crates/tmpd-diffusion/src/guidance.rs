@@ -43,7 +43,7 @@ impl Default for CostConfig {
     }
 }
 
-/// `J_coll = Σ_p Σ_o relu(margin − (sdf_o(p) − r))` over the waypoints and `interpolation` evenly
+/// `J_coll = Σ_p Σ_o relu(margin − (sdf_o(p) − r))`, the four walls counted as obstacles, over the waypoints and `interpolation` evenly
 /// spaced points inside each segment, adding `∂J/∂q_i` to `grad` (an interpolated point passes its
 /// gradient to the segment's two ends by its interpolation weights). Summed over the obstacles,
 /// not the nearest one only (MPD): in a narrow passage the pushes of its two sides balance in the
@@ -78,6 +78,20 @@ pub fn collision_cost(
             let (d, n) = shape.sdf_grad(p, robot_radius);
             if d < margin {
                 j += margin - d;
+                g = Some(g.unwrap_or_default() + n);
+            }
+        }
+        // The walls too (ours; MPD's cost sees the obstacles only): the free check rejects a path
+        // that leaves the bounds, and unguided samples do — hot schedules most.
+        let (lo, hi) = (scene.bounds.min, scene.bounds.max);
+        for (d, n) in [
+            (p.x - lo.x, Vec2::new(1.0, 0.0)),
+            (hi.x - p.x, Vec2::new(-1.0, 0.0)),
+            (p.y - lo.y, Vec2::new(0.0, 1.0)),
+            (hi.y - p.y, Vec2::new(0.0, -1.0)),
+        ] {
+            if d - robot_radius < margin {
+                j += margin - (d - robot_radius);
                 g = Some(g.unwrap_or_default() + n);
             }
         }
@@ -188,6 +202,9 @@ mod tests {
     fn gradients_match_finite_differences() {
         let s = scene();
         check(|t, g| collision_cost(&s, 0.05, 0.01, 0, t, g));
+        // The same path near (and beyond) the left wall and the floor.
+        let walls = Scene { bounds: Bounds { min: Vec2::new(-0.83, 0.08), max: Vec2::new(1.0, 1.0) }, ..scene() };
+        check(|t, g| collision_cost(&walls, 0.05, 0.01, 1, t, g));
         check(|t, g| collision_cost(&s, 0.05, 0.01, 3, t, g));
         check(|t, g| smoothness_cost(5.0 / 64.0, 1e-2, t, g));
     }
@@ -214,6 +231,17 @@ mod tests {
         let mut g = vec![Vec2::default(); 3];
         collision_cost(&s, 0.05, 0.01, 0, &through(0.03), &mut g);
         assert!(g[1].x > 0.99 && g[1].y.abs() < 1e-12, "{:?}", g[1]);
+    }
+
+    #[test]
+    fn the_walls_push_inwards() {
+        let s = Scene { obstacles: vec![], ..scene() };
+        let t = [Vec2::new(0.0, 0.0), Vec2::new(0.97, -0.98), Vec2::new(0.0, 0.5)];
+        let mut g = vec![Vec2::default(); 3];
+        let j = collision_cost(&s, 0.05, 0.01, 0, &t, &mut g);
+        assert!((j - (0.06 - 0.03 + 0.06 - 0.02)).abs() < 1e-12, "{j}");
+        assert_eq!(g[1], Vec2::new(1.0, -1.0), "descent (−g) moves left and up");
+        assert_eq!((g[0], g[2]), (Vec2::default(), Vec2::default()));
     }
 
     #[test]

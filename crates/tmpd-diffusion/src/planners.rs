@@ -60,10 +60,21 @@ impl Batch {
         let mut batch = Self::default();
         batch.draw(model, cfg, req, rng)?;
         while batch.free.is_empty() && batch.retries < cfg.retries {
-            batch.retries += 1;
-            batch.draw(model, cfg, req, rng)?;
+            batch.retry(model, cfg, req, rng)?;
         }
         Ok(batch)
+    }
+
+    /// One more batch, on the hotter retry schedule.
+    fn retry(
+        &mut self,
+        model: &DiffusionModel,
+        cfg: &SamplerConfig,
+        req: &PlanRequest,
+        rng: &mut dyn Rng,
+    ) -> Result<(), PlanError> {
+        self.retries += 1;
+        self.draw(model, &cfg.retry_schedule(), req, rng)
     }
 }
 
@@ -164,8 +175,7 @@ impl Planner for TmpdPlanner {
             if selection.tangle_free || batch.retries >= self.cfg.retries {
                 break (candidates, selection);
             }
-            batch.retries += 1;
-            batch.draw(&self.model, &self.cfg, req, rng)?;
+            batch.retry(&self.model, &self.cfg, req, rng)?;
         };
         let Batch { samples, free, retries } = batch;
         let path = candidates[selection.candidate].clone();

@@ -45,6 +45,13 @@ pub struct SamplerConfig {
     /// between obstacles the model never saw; new noise can route them elsewhere) and, for TMPD,
     /// while every candidate so far fails the tangle veto. 0 = the paper.
     pub retries: usize,
+    /// Ours: the noise multiplier of the retry batches. A retry runs where the first batch found
+    /// no free (or no tangle-free) sample, i.e. where the prior's usual routes are blocked; hotter
+    /// noise spreads the samples over more routes (Table III: σ_extra 1.8 beats 0.8 on this model).
+    pub retry_noise_scale: f64,
+    /// Ours: retry batches are guided from `max(guide_fraction, retry_guide_fraction) · T` down
+    /// (guided early, the network re-routes a sample around an obstacle instead of through it).
+    pub retry_guide_fraction: f64,
     /// Guidance costs.
     pub costs: CostConfig,
 }
@@ -60,6 +67,8 @@ impl SamplerConfig {
             final_steps: 5,
             repair_steps: 50,
             retries: 1,
+            retry_noise_scale: 1.8,
+            retry_guide_fraction: 0.7,
             costs: CostConfig::default(),
         }
     }
@@ -73,7 +82,18 @@ impl SamplerConfig {
             final_steps: 10,
             repair_steps: 50,
             retries: 1,
+            retry_noise_scale: 1.8,
+            retry_guide_fraction: 0.7,
             costs: CostConfig::default(),
+        }
+    }
+
+    /// The schedule of a retry batch: this one, hotter and guided earlier.
+    pub fn retry_schedule(&self) -> Self {
+        Self {
+            noise_scale: self.retry_noise_scale,
+            guide_fraction: self.guide_fraction.max(self.retry_guide_fraction),
+            ..self.clone()
         }
     }
 }

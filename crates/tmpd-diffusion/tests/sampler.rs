@@ -198,3 +198,14 @@ fn bad_predictions_and_configs_are_errors() {
     let none = SamplerConfig { samples: 0, ..SamplerConfig::mpd() };
     assert!(matches!(sample(&Broken, &schedule, &norm, &req, &none, &mut rng), Err(DiffusionError::Config(_))));
 }
+
+#[test]
+fn a_retry_batch_is_hotter_and_guided_earlier() {
+    let tmpd = SamplerConfig::tmpd();
+    let hot = tmpd.retry_schedule();
+    assert_eq!((hot.noise_scale, hot.guide_fraction), (tmpd.retry_noise_scale, tmpd.retry_guide_fraction));
+    assert_eq!(SamplerConfig { noise_scale: tmpd.noise_scale, guide_fraction: tmpd.guide_fraction, ..hot }, tmpd);
+    // Never guided later than the first batch.
+    let early = SamplerConfig { guide_fraction: 0.9, ..SamplerConfig::mpd() };
+    assert_eq!(early.retry_schedule().guide_fraction, 0.9);
+}
