@@ -55,7 +55,7 @@ fn main() {
                 }
             }
             ran += 1;
-            let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: anchor, goal: goals[0] };
+            let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: anchor, goal: goals[0], starts: &[] };
             let mut rng = ChaCha8Rng::seed_from_u64(i as u64);
             let t = std::time::Instant::now();
             let s = sample(&model, &model.schedule, model.normalizer(), &req, sc, &mut rng).unwrap();

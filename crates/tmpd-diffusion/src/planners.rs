@@ -30,18 +30,31 @@ struct Batch {
 }
 
 impl Batch {
-    /// Adds one batch of guided samples.
+    /// Adds one batch of guided samples; with `prefixes`, sample `i` starts where
+    /// `prefixes[i % len]` ends and is appended to it.
     fn draw(
         &mut self,
         model: &DiffusionModel,
         cfg: &SamplerConfig,
         req: &PlanRequest,
+        prefixes: &[Vec<Vec2>],
         rng: &mut dyn Rng,
     ) -> Result<(), PlanError> {
-        let sreq = SampleRequest { scene: req.scene, robot_radius: req.robot_radius, start: req.start, goal: req.goal };
+        let starts: Vec<Vec2> = prefixes.iter().filter_map(|p| p.last().copied()).collect();
+        let sreq = SampleRequest {
+            scene: req.scene,
+            robot_radius: req.robot_radius,
+            start: req.start,
+            goal: req.goal,
+            starts: &starts,
+        };
         let samples = sample(model, &model.schedule, model.normalizer(), &sreq, cfg, rng)
             .map_err(|e| PlanError::NoPath(format!("sampling failed: {e}")))?;
-        for s in samples {
+        for (i, s) in samples.into_iter().enumerate() {
+            let s = match prefixes.get(i % prefixes.len().max(1)) {
+                Some(p) => p.iter().chain(&s[1..]).copied().collect(),
+                None => s,
+            };
             if s.windows(2).all(|w| req.scene.segment_is_free(w[0], w[1], req.robot_radius)) {
                 self.free.push(self.samples.len());
             }
@@ -58,9 +71,9 @@ impl Batch {
         rng: &mut dyn Rng,
     ) -> Result<Self, PlanError> {
         let mut batch = Self::default();
-        batch.draw(model, cfg, req, rng)?;
+        batch.draw(model, cfg, req, &[], rng)?;
         while batch.free.is_empty() && batch.retries < cfg.retries {
-            batch.retry(model, cfg, req, rng)?;
+            batch.retry(model, cfg, req, &[], rng)?;
         }
         Ok(batch)
     }
@@ -71,10 +84,11 @@ impl Batch {
         model: &DiffusionModel,
         cfg: &SamplerConfig,
         req: &PlanRequest,
+        prefixes: &[Vec<Vec2>],
         rng: &mut dyn Rng,
     ) -> Result<(), PlanError> {
         self.retries += 1;
-        self.draw(model, &cfg.retry_schedule(), req, rng)
+        self.draw(model, &cfg.retry_schedule(), req, prefixes, rng)
     }
 }
 
@@ -138,6 +152,9 @@ pub struct TmpdPlanner {
     pub cfg: SamplerConfig,
     /// The back-end (the paper's by default).
     pub backend: BackendConfig,
+    /// Ours: when every candidate tangles, retry with paths that first retrace the tether
+    /// ([`retrace_prefixes`]). Off = plain retries.
+    pub unwind: bool,
     /// What the last successful query saw and chose (for figures).
     pub last: Option<TmpdDecision>,
 }
@@ -145,7 +162,7 @@ pub struct TmpdPlanner {
 impl TmpdPlanner {
     /// TMPD with the paper's settings.
     pub fn new(model: Arc<DiffusionModel>) -> Self {
-        Self { model, cfg: SamplerConfig::tmpd(), backend: BackendConfig::default(), last: None }
+        Self { model, cfg: SamplerConfig::tmpd(), backend: BackendConfig::default(), unwind: true, last: None }
     }
 }
 
@@ -166,7 +183,8 @@ impl Planner for TmpdPlanner {
             }
         };
         // Retries (ours, not the paper's) also when every candidate fails the veto: the pool grows
-        // by a fresh batch, whose new noise may hold a class that does not tangle.
+        // by a batch of paths that first retrace the tether ([`retrace_prefixes`]) when `unwind`
+        // is on, else by a plain fresh batch.
         let mut batch = Batch::until_free(&self.model, &self.cfg, req, rng)?;
         let (candidates, selection) = loop {
             let candidates: Vec<Vec<Vec2>> = batch.free.iter().map(|&i| batch.samples[i].clone()).collect();
@@ -175,7 +193,8 @@ impl Planner for TmpdPlanner {
             if selection.tangle_free || batch.retries >= self.cfg.retries {
                 break (candidates, selection);
             }
-            batch.retry(&self.model, &self.cfg, req, rng)?;
+            let prefixes = if self.unwind { retrace_prefixes(tether, req.scene, req.robot_radius) } else { vec![] };
+            batch.retry(&self.model, &self.cfg, req, &prefixes, rng)?;
         };
         let Batch { samples, free, retries } = batch;
         let path = candidates[selection.candidate].clone();
@@ -188,4 +207,31 @@ impl Planner for TmpdPlanner {
         self.last = Some(TmpdDecision { samples, free, selection });
         Ok(PlanOutcome { path, stats })
     }
+}
+
+/// Beginnings of paths that unwind the tether, for a retry batch whose every candidate so far
+/// tangles it: the executed history walked back from the robot by 1/8, 2/8, … of the last
+/// `RETRACE` metres (or all of it, when shorter). A path that retraces the history to a point and
+/// goes on to the goal from there unwinds everything the tether wrapped after that point — the
+/// turn the tether-blind prior rarely samples, since it is longer than the direct routes. The
+/// history was executed collision-free, so each prefix is too (checked again with its sample).
+pub fn retrace_prefixes(tether: &TetherState, scene: &tmpd_geom::Scene, radius: f64) -> Vec<Vec<Vec2>> {
+    const RETRACE: f64 = 2.0;
+    const PREFIXES: usize = 8;
+    let history = tether.history();
+    let total = polyline_length(history).min(RETRACE);
+    let mut out = Vec::new();
+    let (mut walked, mut prefix) = (0.0, vec![tether.end()]);
+    for w in history.windows(2).rev() {
+        walked += w[1].dist(w[0]);
+        prefix.push(w[0]);
+        let next = (out.len() + 1) as f64 * total / PREFIXES as f64;
+        if walked >= next - 1e-12 && scene.point_is_free(w[0], radius) {
+            out.push(prefix.clone());
+            if out.len() == PREFIXES {
+                break;
+            }
+        }
+    }
+    out
 }

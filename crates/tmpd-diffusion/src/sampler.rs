@@ -43,7 +43,8 @@ pub struct SamplerConfig {
     /// Ours, not the paper's: fresh batches the planners draw while no sample so far is
     /// collision-free (most failures are samples routed through gaps too narrow for the robot,
     /// between obstacles the model never saw; new noise can route them elsewhere) and, for TMPD,
-    /// while every candidate so far fails the tangle veto. 0 = the paper.
+    /// while every candidate so far fails the tangle veto (3 by default: they run only where the
+    /// first batch failed, so they cost the median step nothing). 0 = the paper.
     pub retries: usize,
     /// Ours: the noise multiplier of the retry batches. A retry runs where the first batch found
     /// no free (or no tangle-free) sample, i.e. where the prior's usual routes are blocked; hotter
@@ -66,7 +67,7 @@ impl SamplerConfig {
             guide_steps: 5,
             final_steps: 5,
             repair_steps: 50,
-            retries: 1,
+            retries: 3,
             retry_noise_scale: 1.8,
             retry_guide_fraction: 0.7,
             costs: CostConfig::default(),
@@ -81,7 +82,7 @@ impl SamplerConfig {
             guide_steps: 10,
             final_steps: 10,
             repair_steps: 50,
-            retries: 1,
+            retries: 3,
             retry_noise_scale: 1.8,
             retry_guide_fraction: 0.7,
             costs: CostConfig::default(),
@@ -115,6 +116,9 @@ pub struct SampleRequest<'a> {
     pub start: Vec2,
     /// Goal (world).
     pub goal: Vec2,
+    /// Ours: sample `i` starts at `starts[i % len]` instead of `start` (TMPD's unwinding
+    /// batches, [`crate::retrace_prefixes`]). Empty: all at `start`.
+    pub starts: &'a [Vec2],
 }
 
 /// Standard normal sample (Box–Muller; deterministic for the RNG).
@@ -138,10 +142,12 @@ pub fn sample(
     if b == 0 || h < 2 {
         return Err(DiffusionError::Config("samples must be ≥ 1 and the horizon ≥ 2".into()));
     }
-    let (s, g) = (norm.normalize(req.start), norm.normalize(req.goal));
+    let g = norm.normalize(req.goal);
+    let start_of = |i: usize| if req.starts.is_empty() { req.start } else { req.starts[i % req.starts.len()] };
+    let starts: Vec<[f64; 2]> = (0..b).map(|i| norm.normalize(start_of(i))).collect();
     let inpaint = |x: &mut [f64]| {
-        for i in 0..b {
-            x[i * h * 2..i * h * 2 + 2].copy_from_slice(&s);
+        for (i, s) in starts.iter().enumerate() {
+            x[i * h * 2..i * h * 2 + 2].copy_from_slice(s);
             x[(i * h + h - 1) * 2..(i * h + h) * 2].copy_from_slice(&g);
         }
     };
@@ -193,7 +199,7 @@ pub fn sample(
         .map(|i| {
             let mut tr: Vec<Vec2> =
                 (0..h).map(|j| norm.unnormalize([x[(i * h + j) * 2], x[(i * h + j) * 2 + 1]])).collect();
-            tr[0] = req.start;
+            tr[0] = start_of(i);
             tr[h - 1] = req.goal;
             repair(req, cfg, &mut tr);
             tr
@@ -208,9 +214,9 @@ fn repair(req: &SampleRequest, cfg: &SamplerConfig, tr: &mut Vec<Vec2>) {
     if cfg.repair_steps == 0 || free(tr) {
         return;
     }
-    let n = tr.len();
+    let (n, ends) = (tr.len(), (tr[0], tr[tr.len() - 1]));
     *tr = resample_polyline(tr, n);
-    (tr[0], tr[n - 1]) = (req.start, req.goal);
+    (tr[0], tr[n - 1]) = ends;
     let mut grad = vec![Vec2::default(); tr.len()];
     for k in 0..cfg.repair_steps {
         guidance_gradient(req.scene, req.robot_radius, &cfg.costs, tr, &mut grad);

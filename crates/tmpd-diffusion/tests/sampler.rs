@@ -78,7 +78,7 @@ fn an_exact_denoiser_reproduces_its_data_in_both_schedules() {
     let (up, down) = (arc(64, 0.4), arc(64, -0.4));
     let (oracle, norm) = setup(&[up.clone(), down.clone()]);
     let scene = empty_scene();
-    let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: up[0], goal: up[63] };
+    let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: up[0], goal: up[63], starts: &[] };
     for cfg in [SamplerConfig::mpd(), SamplerConfig::tmpd()] {
         let cfg = SamplerConfig { guide_fraction: 0.0, ..cfg };
         let out = sample(&oracle, &oracle.schedule, &norm, &req, &cfg, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
@@ -131,7 +131,7 @@ fn straight_through_a_circle() -> (Vec<Vec2>, Gaussian, Normalizer, Scene) {
 #[test]
 fn guidance_pushes_samples_out_of_unseen_obstacles() {
     let (straight, oracle, norm, scene) = straight_through_a_circle();
-    let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: straight[0], goal: straight[63] };
+    let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: straight[0], goal: straight[63], starts: &[] };
     let clearance = |t: &[Vec2]| t.iter().map(|p| scene.sdf(*p, 0.05).0).fold(f64::INFINITY, f64::min);
     assert!(clearance(&straight) < -0.1);
     for cfg in [SamplerConfig::mpd(), SamplerConfig::tmpd()] {
@@ -158,7 +158,7 @@ fn guidance_pushes_samples_out_of_unseen_obstacles() {
 #[test]
 fn the_repair_makes_colliding_samples_collision_free() {
     let (straight, oracle, norm, scene) = straight_through_a_circle();
-    let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: straight[0], goal: straight[63] };
+    let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: straight[0], goal: straight[63], starts: &[] };
     let is_free = |t: &[Vec2]| t.windows(2).all(|w| scene.segment_is_free(w[0], w[1], 0.05));
     let unguided = SamplerConfig { guide_fraction: 0.0, final_steps: 0, ..SamplerConfig::mpd() };
     let count = |cfg: &SamplerConfig| {
@@ -189,7 +189,7 @@ fn bad_predictions_and_configs_are_errors() {
     let norm = Normalizer { min: [-1.0, -1.0], max: [1.0, 1.0] };
     let schedule = NoiseSchedule::exponential(&ScheduleConfig::default());
     let req =
-        SampleRequest { scene: &scene, robot_radius: 0.05, start: Vec2::new(-0.5, 0.0), goal: Vec2::new(0.5, 0.0) };
+        SampleRequest { scene: &scene, robot_radius: 0.05, start: Vec2::new(-0.5, 0.0), goal: Vec2::new(0.5, 0.0), starts: &[] };
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     assert!(matches!(
         sample(&Broken, &schedule, &norm, &req, &SamplerConfig::mpd(), &mut rng),
