@@ -182,18 +182,24 @@ impl Planner for TmpdPlanner {
                 &own
             }
         };
-        // Retries (ours, not the paper's) also when every candidate fails the veto: the pool grows
-        // by a batch of paths that first retrace the tether ([`retrace_prefixes`]) when `unwind`
-        // is on, else by a plain fresh batch.
-        let mut batch = Batch::until_free(&self.model, &self.cfg, req, rng)?;
+        // Retries (ours, not the paper's), also when every candidate fails the veto: the pool grows
+        // by a hot batch. With `unwind`, every retry but a first one for want of a free sample is
+        // made of paths that first retrace the tether ([`retrace_prefixes`]): backing up along its
+        // own history also lets the robot approach a goal it found no way to from another side.
+        let mut batch = Batch::default();
+        batch.draw(&self.model, &self.cfg, req, &[], rng)?;
         let (candidates, selection) = loop {
             let candidates: Vec<Vec<Vec2>> = batch.free.iter().map(|&i| batch.samples[i].clone()).collect();
-            let selection = backend::select(tether, &candidates, &self.backend)?
-                .ok_or_else(|| no_free_sample(batch.samples.len()))?;
-            if selection.tangle_free || batch.retries >= self.cfg.retries {
-                break (candidates, selection);
+            let selection = backend::select(tether, &candidates, &self.backend)?;
+            let spent = batch.retries >= self.cfg.retries;
+            match selection {
+                Some(selection) if selection.tangle_free || spent => break (candidates, selection),
+                None if spent => return Err(no_free_sample(batch.samples.len())),
+                _ => {}
             }
-            let prefixes = if self.unwind { retrace_prefixes(tether, req.scene, req.robot_radius) } else { vec![] };
+            let plain = candidates.is_empty() && batch.retries == 0;
+            let prefixes =
+                if self.unwind && !plain { retrace_prefixes(tether, req.scene, req.robot_radius) } else { vec![] };
             batch.retry(&self.model, &self.cfg, req, &prefixes, rng)?;
         };
         let Batch { samples, free, retries } = batch;
