@@ -49,7 +49,8 @@ fn main() {
     if let Ok(r) = std::env::var("RETRIES") {
         planner.cfg.retries = r.parse().unwrap();
     }
-    let req = PlanRequest { scene: &scene, robot_radius: rec.robot_radius, start: tether.end(), goal, tether: Some(&tether) };
+    let req =
+        PlanRequest { scene: &scene, robot_radius: rec.robot_radius, start: tether.end(), goal, tether: Some(&tether) };
     let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(derive_seed(rec.seed, trial as u64), step as u64));
     println!("before the step: max |W| {:.3}", tether.max_abs_winding());
     match planner.plan(&req, &StopCondition::time(60.0), &mut rng) {

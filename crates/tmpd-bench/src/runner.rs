@@ -41,6 +41,11 @@ impl RunSpec {
             "planners": self.planners.iter().map(|k| k.name()).collect::<Vec<_>>(),
             "lifelong": self.cfg,
             "sampler": self.sampler,
+            // What each planner actually runs with, defaults included.
+            "settings": self.planners.iter().map(|&k| {
+                let settings = k.build(self.model.as_ref(), self.sampler.as_ref()).map(|p| p.settings());
+                (k.name().to_string(), settings.unwrap_or_default())
+            }).collect::<serde_json::Map<_, _>>(),
             "model": self.model.as_ref().map(|m| serde_json::to_value(&m.config).unwrap_or_default()),
         })
     }

@@ -118,6 +118,10 @@ impl Planner for MpdPlanner {
         "mpd"
     }
 
+    fn settings(&self) -> serde_json::Value {
+        serde_json::json!({"sampler": self.cfg, "smoothness_weight": self.smoothness_weight})
+    }
+
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
         req.validate()?;
         let clock = stop.start();
@@ -169,6 +173,10 @@ impl TmpdPlanner {
 impl Planner for TmpdPlanner {
     fn name(&self) -> &'static str {
         "tmpd"
+    }
+
+    fn settings(&self) -> serde_json::Value {
+        serde_json::json!({"sampler": self.cfg, "backend": self.backend, "unwind": self.unwind})
     }
 
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {

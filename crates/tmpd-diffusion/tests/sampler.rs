@@ -188,8 +188,13 @@ fn bad_predictions_and_configs_are_errors() {
     let scene = empty_scene();
     let norm = Normalizer { min: [-1.0, -1.0], max: [1.0, 1.0] };
     let schedule = NoiseSchedule::exponential(&ScheduleConfig::default());
-    let req =
-        SampleRequest { scene: &scene, robot_radius: 0.05, start: Vec2::new(-0.5, 0.0), goal: Vec2::new(0.5, 0.0), starts: &[] };
+    let req = SampleRequest {
+        scene: &scene,
+        robot_radius: 0.05,
+        start: Vec2::new(-0.5, 0.0),
+        goal: Vec2::new(0.5, 0.0),
+        starts: &[],
+    };
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     assert!(matches!(
         sample(&Broken, &schedule, &norm, &req, &SamplerConfig::mpd(), &mut rng),

@@ -72,8 +72,13 @@ fn train_save_load_and_sample() {
         name: None,
         source: None,
     };
-    let req =
-        SampleRequest { scene: &scene, robot_radius: 0.05, start: Vec2::new(-0.8, 0.0), goal: Vec2::new(0.8, 0.0), starts: &[] };
+    let req = SampleRequest {
+        scene: &scene,
+        robot_radius: 0.05,
+        start: Vec2::new(-0.8, 0.0),
+        goal: Vec2::new(0.8, 0.0),
+        starts: &[],
+    };
     let cfg = SamplerConfig { samples: 4, ..SamplerConfig::mpd() };
     let out =
         sample(&model, &model.schedule, model.normalizer(), &req, &cfg, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();

@@ -109,4 +109,8 @@ pub trait Planner {
     fn name(&self) -> &'static str;
     /// Plans from `req.start` to `req.goal`.
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError>;
+    /// The settings it plans with, as recorded by the benchmarks (`config.json`).
+    fn settings(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
 }

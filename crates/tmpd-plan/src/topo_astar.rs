@@ -92,6 +92,10 @@ impl Planner for TopoAstar {
         "topo-astar"
     }
 
+    fn settings(&self) -> serde_json::Value {
+        serde_json::to_value(&self.cfg).unwrap_or_default()
+    }
+
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, _rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
         let r = self.cfg.robot_radius.unwrap_or(req.robot_radius);
         let req = PlanRequest { robot_radius: r, ..*req };

@@ -52,6 +52,10 @@ impl Planner for TopoRrt {
         "topo-rrt"
     }
 
+    fn settings(&self) -> serde_json::Value {
+        serde_json::to_value(&self.cfg).unwrap_or_default()
+    }
+
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
         req.validate()?;
         let clock = stop.start();

@@ -17,6 +17,9 @@ fn lifelong_bench_writes_its_contract_files_and_figures() {
     ok(&run());
     let results: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    // The planners' effective settings are recorded.
+    assert_eq!(results["config"]["settings"]["rrt-connect"]["max_extension"], 0.3);
+    assert!(results["config"]["settings"]["topo-rrt"].is_object());
     for name in ["topo-rrt", "rrt-connect"] {
         let p = &results["planners"][name];
         assert_eq!(p["trials"], 2);
@@ -97,6 +100,13 @@ fn ablation_sweeps_a_sampler_field() {
         ok(&tmpd(&["bench", "ablation", "--trials", "1", "--sweep", "samples=6", "--out", &s(&out), "--no-figures"]));
     assert!(text.contains("| samples | 6 | 1 |"), "{text}");
     assert!(out.join("samples=6").join("results.json").exists());
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("samples=6").join("config.json")).unwrap()).unwrap();
+    let set = &config["settings"]["tmpd"];
+    assert_eq!(
+        (&set["sampler"]["samples"], &set["sampler"]["retries"], &set["unwind"]),
+        (&6.into(), &3.into(), &true.into())
+    );
     fails_with(
         &tmpd(&["bench", "ablation", "--trials", "1", "--sweep", "nonsense=1", "--out", &s(&out)]),
         "no field 'nonsense'",
