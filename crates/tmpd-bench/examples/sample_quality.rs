@@ -4,7 +4,8 @@
 //! `VARIANTS='[["mpd", {}], ["final30", {"final_steps": 30}]]' cargo run --release -p tmpd-bench
 //! --example sample_quality -- [QUERIES] [MODEL.safetensors]` — each variant patches MPD's
 //! `SamplerConfig` (`costs` fields too). `CHECK=r`: the collision radius (0.05); `BASE=1`: sample on
-//! the training map itself instead; `DUMP=DIR`: write each query's scene and samples there. Prints the queries without a free sample.
+//! the training map itself instead; `DUMP=DIR`: write each query's scene and samples there.
+//! Prints the queries without a free sample.
 #![allow(clippy::unwrap_used)]
 
 use rand::SeedableRng;

@@ -30,7 +30,8 @@ struct Batch {
 }
 
 impl Batch {
-    /// Adds one batch of guided samples; with `prefixes`, sample `i` starts where
+    /// Adds one batch of guided samples: the first on `cfg`, every later one a retry on its hotter
+    /// [`SamplerConfig::retry_schedule`]. With `prefixes`, sample `i` starts where
     /// `prefixes[i % len]` ends and is appended to it.
     fn draw(
         &mut self,
@@ -40,6 +41,14 @@ impl Batch {
         prefixes: &[Vec<Vec2>],
         rng: &mut dyn Rng,
     ) -> Result<(), PlanError> {
+        let retry;
+        let cfg = if self.samples.is_empty() {
+            cfg
+        } else {
+            self.retries += 1;
+            retry = cfg.retry_schedule();
+            &retry
+        };
         let starts: Vec<Vec2> = prefixes.iter().filter_map(|p| p.last().copied()).collect();
         let sreq = SampleRequest {
             scene: req.scene,
@@ -73,22 +82,9 @@ impl Batch {
         let mut batch = Self::default();
         batch.draw(model, cfg, req, &[], rng)?;
         while batch.free.is_empty() && batch.retries < cfg.retries {
-            batch.retry(model, cfg, req, &[], rng)?;
+            batch.draw(model, cfg, req, &[], rng)?;
         }
         Ok(batch)
-    }
-
-    /// One more batch, on the hotter retry schedule.
-    fn retry(
-        &mut self,
-        model: &DiffusionModel,
-        cfg: &SamplerConfig,
-        req: &PlanRequest,
-        prefixes: &[Vec<Vec2>],
-        rng: &mut dyn Rng,
-    ) -> Result<(), PlanError> {
-        self.retries += 1;
-        self.draw(model, &cfg.retry_schedule(), req, prefixes, rng)
     }
 }
 
@@ -156,8 +152,8 @@ pub struct TmpdPlanner {
     pub cfg: SamplerConfig,
     /// The back-end (the paper's by default).
     pub backend: BackendConfig,
-    /// Ours: when every candidate tangles, retry with paths that first retrace the tether
-    /// ([`retrace_prefixes`]). Off = plain retries.
+    /// Ours: retries where every candidate tangles, and collision retries after the first, are
+    /// paths that first retrace the tether ([`retrace_prefixes`]). Off = plain retries.
     pub unwind: bool,
     /// What the last successful query saw and chose (for figures).
     pub last: Option<TmpdDecision>,
@@ -208,7 +204,7 @@ impl Planner for TmpdPlanner {
             let plain = candidates.is_empty() && batch.retries == 0;
             let prefixes =
                 if self.unwind && !plain { retrace_prefixes(tether, req.scene, req.robot_radius) } else { vec![] };
-            batch.retry(&self.model, &self.cfg, req, &prefixes, rng)?;
+            batch.draw(&self.model, &self.cfg, req, &prefixes, rng)?;
         };
         let Batch { samples, free, retries } = batch;
         let path = candidates[selection.candidate].clone();
@@ -223,8 +219,8 @@ impl Planner for TmpdPlanner {
     }
 }
 
-/// Beginnings of paths that unwind the tether, for a retry batch whose every candidate so far
-/// tangles it: the executed history walked back from the robot by 1/8, 2/8, … of the last
+/// Beginnings of paths that unwind the tether, for TMPD's retry batches (every candidate so far
+/// tangles it, or none is collision-free): the executed history walked back from the robot by 1/8, 2/8, … of the last
 /// `RETRACE` metres (or all of it, when shorter). A path that retraces the history to a point and
 /// goes on to the goal from there unwinds everything the tether wrapped after that point — the
 /// turn the tether-blind prior rarely samples, since it is longer than the direct routes. The
