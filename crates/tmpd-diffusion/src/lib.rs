@@ -4,7 +4,8 @@
 //! - [`Normalizer`]: per-dimension min/max of the data to [-1, 1].
 //! - [`guidance`]: collision and smoothness costs with analytic gradients.
 //! - [`sample`]: the one guided sampling loop; [`SamplerConfig::mpd`] and [`SamplerConfig::tmpd`]
-//!   are its two schedules. The network plugs in through [`Denoiser`].
+//!   are its two schedules. The network plugs in through [`Denoiser`]; the planners take a
+//!   [`Prior`] (the network with its schedule and normaliser).
 //!
 //! - [`TemporalUnet`]: MPD's temporal U-Net on candle; [`train`]: its DDPM training;
 //!   [`DiffusionModel`]: a trained model from disk; [`MpdPlanner`], [`TmpdPlanner`]: the
@@ -27,5 +28,5 @@ pub use model::{TemporalUnet, UnetConfig};
 pub use model_file::{DiffusionModel, ModelConfig};
 pub use normalize::Normalizer;
 pub use planners::{MpdPlanner, TmpdDecision, TmpdPlanner, retrace_prefixes, smoothness};
-pub use sampler::{Denoiser, SampleRequest, SamplerConfig, sample, standard_normal};
+pub use sampler::{Denoiser, Prior, SampleRequest, SamplerConfig, sample, standard_normal};
 pub use schedule::{MAX_BETA, NoiseSchedule, ScheduleConfig};

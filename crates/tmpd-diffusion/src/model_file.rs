@@ -2,7 +2,7 @@
 //! schedule, normaliser, training record), loaded with clear errors.
 
 use crate::model::InferenceUnet;
-use crate::{Denoiser, DiffusionError, NoiseSchedule, Normalizer, ScheduleConfig, TemporalUnet, UnetConfig};
+use crate::{Denoiser, DiffusionError, NoiseSchedule, Normalizer, Prior, ScheduleConfig, TemporalUnet, UnetConfig};
 use candle_core::{DType, Device};
 use candle_nn::VarBuilder;
 use serde::{Deserialize, Serialize};
@@ -60,5 +60,15 @@ impl Denoiser for DiffusionModel {
 
     fn predict_noise(&self, x: &[f32], batch: usize, t: usize) -> Result<Vec<f32>, DiffusionError> {
         self.net.forward(x, batch, t).map_err(|e| DiffusionError::Model(e.to_string()))
+    }
+}
+
+impl Prior for DiffusionModel {
+    fn schedule(&self) -> &NoiseSchedule {
+        &self.schedule
+    }
+
+    fn normalizer(&self) -> &Normalizer {
+        &self.config.normalizer
     }
 }

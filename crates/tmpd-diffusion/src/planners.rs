@@ -2,7 +2,7 @@
 //! the least length + smoothness) and TMPD (its thermodynamic schedule, then the topological
 //! back-end over the collision-free samples).
 
-use crate::{DiffusionModel, SampleRequest, SamplerConfig, sample};
+use crate::{Prior, SampleRequest, SamplerConfig, sample};
 use rand::Rng;
 use std::sync::Arc;
 use tmpd_geom::{Vec2, polyline_length};
@@ -35,7 +35,7 @@ impl Batch {
     /// `prefixes[i % len]` ends and is appended to it.
     fn draw(
         &mut self,
-        model: &DiffusionModel,
+        model: &dyn Prior,
         cfg: &SamplerConfig,
         req: &PlanRequest,
         prefixes: &[Vec<Vec2>],
@@ -57,7 +57,7 @@ impl Batch {
             goal: req.goal,
             starts: &starts,
         };
-        let samples = sample(model, &model.schedule, model.normalizer(), &sreq, cfg, rng)
+        let samples = sample(model, model.schedule(), model.normalizer(), &sreq, cfg, rng)
             .map_err(|e| PlanError::NoPath(format!("sampling failed: {e}")))?;
         for (i, s) in samples.into_iter().enumerate() {
             let s = match prefixes.get(i % prefixes.len().max(1)) {
@@ -74,7 +74,7 @@ impl Batch {
 
     /// Draws batches until one has a collision-free sample or the retries are spent.
     fn until_free(
-        model: &DiffusionModel,
+        model: &dyn Prior,
         cfg: &SamplerConfig,
         req: &PlanRequest,
         rng: &mut dyn Rng,
@@ -95,7 +95,7 @@ fn no_free_sample(n: usize) -> PlanError {
 /// The MPD planner.
 pub struct MpdPlanner {
     /// The trained model.
-    pub model: Arc<DiffusionModel>,
+    pub model: Arc<dyn Prior>,
     /// The sampling schedule (MPD's by default).
     pub cfg: SamplerConfig,
     /// Weight of smoothness against length when choosing among collision-free samples.
@@ -104,7 +104,7 @@ pub struct MpdPlanner {
 
 impl MpdPlanner {
     /// MPD with its own schedule.
-    pub fn new(model: Arc<DiffusionModel>) -> Self {
+    pub fn new(model: Arc<dyn Prior>) -> Self {
         Self { model, cfg: SamplerConfig::mpd(), smoothness_weight: 1e-3 }
     }
 }
@@ -121,7 +121,7 @@ impl Planner for MpdPlanner {
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
         req.validate()?;
         let clock = stop.start();
-        let Batch { samples, free, retries } = Batch::until_free(&self.model, &self.cfg, req, rng)?;
+        let Batch { samples, free, retries } = Batch::until_free(&*self.model, &self.cfg, req, rng)?;
         let cost = |t: &Vec<Vec2>| polyline_length(t) + self.smoothness_weight * smoothness(t);
         let best = free.iter().map(|&i| &samples[i]).min_by(|a, b| cost(a).total_cmp(&cost(b)));
         let stats =
@@ -147,7 +147,7 @@ pub struct TmpdDecision {
 /// The TMPD planner: the thermodynamic sampling schedule, then the topological back-end.
 pub struct TmpdPlanner {
     /// The trained model.
-    pub model: Arc<DiffusionModel>,
+    pub model: Arc<dyn Prior>,
     /// The sampling schedule (TMPD's by default).
     pub cfg: SamplerConfig,
     /// The back-end (the paper's by default).
@@ -161,7 +161,7 @@ pub struct TmpdPlanner {
 
 impl TmpdPlanner {
     /// TMPD with the paper's settings.
-    pub fn new(model: Arc<DiffusionModel>) -> Self {
+    pub fn new(model: Arc<dyn Prior>) -> Self {
         Self { model, cfg: SamplerConfig::tmpd(), backend: BackendConfig::default(), unwind: true, last: None }
     }
 }
@@ -191,7 +191,7 @@ impl Planner for TmpdPlanner {
         // made of paths that first retrace the tether ([`retrace_prefixes`]): backing up along its
         // own history also lets the robot approach a goal it found no way to from another side.
         let mut batch = Batch::default();
-        batch.draw(&self.model, &self.cfg, req, &[], rng)?;
+        batch.draw(&*self.model, &self.cfg, req, &[], rng)?;
         let (candidates, selection) = loop {
             let candidates: Vec<Vec<Vec2>> = batch.free.iter().map(|&i| batch.samples[i].clone()).collect();
             let selection = backend::select(tether, &candidates, &self.backend)?;
@@ -204,7 +204,7 @@ impl Planner for TmpdPlanner {
             let plain = candidates.is_empty() && batch.retries == 0;
             let prefixes =
                 if self.unwind && !plain { retrace_prefixes(tether, req.scene, req.robot_radius) } else { vec![] };
-            batch.draw(&self.model, &self.cfg, req, &prefixes, rng)?;
+            batch.draw(&*self.model, &self.cfg, req, &prefixes, rng)?;
         };
         let Batch { samples, free, retries } = batch;
         let path = candidates[selection.candidate].clone();

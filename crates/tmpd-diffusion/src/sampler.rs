@@ -21,6 +21,16 @@ pub trait Denoiser {
     fn predict_noise(&self, x: &[f32], batch: usize, t: usize) -> Result<Vec<f32>, DiffusionError>;
 }
 
+/// A prior as the planners see it: the network with its schedule and normaliser — a trained
+/// [`crate::DiffusionModel`], or a scripted one (the planner tests use a prior that predicts
+/// straight lines, so that a query fails on cue).
+pub trait Prior: Denoiser + Send + Sync {
+    /// The noise schedule it was trained with.
+    fn schedule(&self) -> &NoiseSchedule;
+    /// World ↔ model coordinates.
+    fn normalizer(&self) -> &Normalizer;
+}
+
 /// A sampling schedule; `mpd()` and `tmpd()` give the two of the paper.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -43,8 +53,10 @@ pub struct SamplerConfig {
     /// Ours, not the paper's: fresh batches the planners draw while no sample so far is
     /// collision-free (most failures are samples routed through gaps too narrow for the robot,
     /// between obstacles the model never saw; new noise can route them elsewhere) and, for TMPD,
-    /// while every candidate so far fails the tangle veto (3 by default: they run only where the
-    /// first batch failed, so they cost the median step nothing). 0 = the paper.
+    /// while every candidate so far fails the tangle veto. 8 by default: on the hardest queries a hot
+    /// batch has a free sample only one time in three or four, so 3 retries left about a third of
+    /// them unsolved; retries run only where the first batch failed, so they cost the median step
+    /// nothing. 0 = the paper.
     pub retries: usize,
     /// Ours: the noise multiplier of the retry batches. A retry runs where the first batch found
     /// no free (or no tangle-free) sample, i.e. where the prior's usual routes are blocked; hotter
@@ -67,7 +79,7 @@ impl SamplerConfig {
             guide_steps: 5,
             final_steps: 5,
             repair_steps: 50,
-            retries: 3,
+            retries: 8,
             retry_noise_scale: 1.8,
             retry_guide_fraction: 0.7,
             costs: CostConfig::default(),
@@ -82,7 +94,7 @@ impl SamplerConfig {
             guide_steps: 10,
             final_steps: 10,
             repair_steps: 50,
-            retries: 3,
+            retries: 8,
             retry_noise_scale: 1.8,
             retry_guide_fraction: 0.7,
             costs: CostConfig::default(),

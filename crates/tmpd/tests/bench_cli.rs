@@ -105,7 +105,7 @@ fn ablation_sweeps_a_sampler_field() {
     let set = &config["settings"]["tmpd"];
     assert_eq!(
         (&set["sampler"]["samples"], &set["sampler"]["retries"], &set["unwind"]),
-        (&6.into(), &3.into(), &true.into())
+        (&6.into(), &tmpd_diffusion::SamplerConfig::tmpd().retries.into(), &true.into())
     );
     fails_with(
         &tmpd(&["bench", "ablation", "--trials", "1", "--sweep", "nonsense=1", "--out", &s(&out)]),

@@ -1,0 +1,144 @@
+//! The planners' retry logic, driven by a scripted prior that always predicts the straight line
+//! between a sample's two ends: its samples are exactly those lines, so a query fails on cue.
+#![allow(clippy::unwrap_used, missing_docs)]
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::PI;
+use std::sync::Arc;
+use tmpd_diffusion::{Denoiser, DiffusionError, MpdPlanner, NoiseSchedule, Normalizer, Prior, TmpdPlanner};
+use tmpd_geom::{Bounds, Obstacle, Scene, Vec2};
+use tmpd_plan::{PlanError, PlanRequest, Planner, StopCondition};
+use tmpd_topo::{DEFAULT_THRESHOLD, FreeSpace, TetherState};
+
+/// Predicts the ε that makes x̂₀ the straight line from the sample's first waypoint to its last
+/// (both inpainted, so: from its start to the goal).
+struct StraightPrior {
+    schedule: NoiseSchedule,
+    normalizer: Normalizer,
+}
+
+impl StraightPrior {
+    fn new() -> Arc<Self> {
+        Arc::new(Self {
+            schedule: NoiseSchedule::exponential(&Default::default()),
+            normalizer: Normalizer { min: [-1.0, -1.0], max: [1.0, 1.0] },
+        })
+    }
+}
+
+const H: usize = 16;
+
+impl Denoiser for StraightPrior {
+    fn horizon(&self) -> usize {
+        H
+    }
+
+    fn predict_noise(&self, x: &[f32], batch: usize, t: usize) -> Result<Vec<f32>, DiffusionError> {
+        let (a, b) = self.schedule.forward_coefficients(t);
+        let mut eps = vec![0.0; x.len()];
+        for i in 0..batch {
+            let tr = &x[i * H * 2..(i + 1) * H * 2];
+            for j in 0..H {
+                for d in 0..2 {
+                    let line = tr[d] as f64 + (tr[(H - 1) * 2 + d] - tr[d]) as f64 * j as f64 / (H - 1) as f64;
+                    eps[i * H * 2 + j * 2 + d] = ((tr[j * 2 + d] as f64 - a * line) / b) as f32;
+                }
+            }
+        }
+        Ok(eps)
+    }
+}
+
+impl Prior for StraightPrior {
+    fn schedule(&self) -> &NoiseSchedule {
+        &self.schedule
+    }
+
+    fn normalizer(&self) -> &Normalizer {
+        &self.normalizer
+    }
+}
+
+fn scene(obstacles: Vec<Obstacle>) -> Scene {
+    Scene { bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) }, obstacles, name: None, source: None }
+}
+
+fn request<'a>(scene: &'a Scene, start: Vec2, goal: Vec2, tether: Option<&'a TetherState>) -> PlanRequest<'a> {
+    PlanRequest { scene, robot_radius: 0.05, start, goal, tether }
+}
+
+#[test]
+fn the_scripted_prior_samples_straight_lines() {
+    let s = scene(vec![]);
+    let (a, b) = (Vec2::new(-0.5, -0.5), Vec2::new(0.6, 0.3));
+    let mut mpd = MpdPlanner::new(StraightPrior::new());
+    let out = mpd.plan(&request(&s, a, b, None), &StopCondition::default(), &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
+    assert_eq!(out.stats.restarts, 0, "a free first batch needs no retry");
+    for (j, p) in out.path.iter().enumerate() {
+        let want = a + (b - a) * (j as f64 / (H - 1) as f64);
+        assert!(p.dist(want) < 1e-3, "waypoint {j}: {p:?} vs {want:?}");
+    }
+}
+
+#[test]
+fn a_goal_no_sample_reaches_spends_every_retry_then_fails() {
+    // The goal is walled in: no straight line, however repaired, gets there.
+    let room = vec![
+        Obstacle::rect(Vec2::new(0.5, 0.8), Vec2::new(0.3, 0.05)),
+        Obstacle::rect(Vec2::new(0.5, 0.2), Vec2::new(0.3, 0.05)),
+        Obstacle::rect(Vec2::new(0.2, 0.5), Vec2::new(0.05, 0.3)),
+        Obstacle::rect(Vec2::new(0.8, 0.5), Vec2::new(0.05, 0.3)),
+    ];
+    let s = scene(room);
+    let req = request(&s, Vec2::new(-0.6, -0.6), Vec2::new(0.5, 0.5), None);
+    let mut mpd = MpdPlanner::new(StraightPrior::new());
+    mpd.cfg.retries = 2;
+    let err = mpd.plan(&req, &StopCondition::default(), &mut ChaCha8Rng::seed_from_u64(0)).unwrap_err();
+    let n = mpd.cfg.samples * 3;
+    assert!(matches!(&err, PlanError::NoPath(m) if m.contains(&format!("none of the {n} samples"))), "{err}");
+    let mut tmpd = TmpdPlanner::new(StraightPrior::new());
+    tmpd.cfg.retries = 2;
+    let err = tmpd.plan(&req, &StopCondition::default(), &mut ChaCha8Rng::seed_from_u64(0)).unwrap_err();
+    let n = tmpd.cfg.samples * 3;
+    assert!(matches!(&err, PlanError::NoPath(m) if m.contains(&format!("none of the {n} samples"))), "{err}");
+}
+
+fn arc(r: f64, a0: f64, a1: f64) -> Vec<Vec2> {
+    let n = (((a1 - a0).abs() / 0.05).ceil() as usize).max(2);
+    (0..=n).map(|k| a0 + (a1 - a0) * k as f64 / n as f64).map(|a| Vec2::new(r * a.cos(), r * a.sin())).collect()
+}
+
+#[test]
+fn when_every_candidate_tangles_tmpd_unwinds_by_retracing_its_history() {
+    // The tether has wound ¾ turn counter-clockwise around the post; the straight way on to the
+    // goal winds it on to 1.03 turns, past W_th: the first batch (all that line) fails the veto.
+    let s = scene(vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)]);
+    let history = arc(0.4, PI, 2.5 * PI);
+    let robot = *history.last().unwrap();
+    let tether = TetherState::from_path(Arc::new(FreeSpace::new(&s).unwrap()), &history).unwrap();
+    let goal = Vec2::new(0.8 * (190f64.to_radians()).cos(), 0.8 * (190f64.to_radians()).sin());
+    let req = request(&s, robot, goal, Some(&tether));
+    let stop = StopCondition::default();
+
+    let mut tmpd = TmpdPlanner::new(StraightPrior::new());
+    let out = tmpd.plan(&req, &stop, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
+    let decision = tmpd.last.as_ref().unwrap();
+    assert_eq!(out.stats.restarts, 1, "one unwinding retry suffices");
+    assert!(decision.selection.tangle_free && decision.selection.max_abs_winding < DEFAULT_THRESHOLD);
+    assert_eq!(out.path[0], robot);
+    assert_eq!(out.path[1], history[history.len() - 2], "the chosen path backs up along the history");
+    let mut after = tether.clone();
+    after.extend(&out.path[1..]).unwrap();
+    assert!(after.max_abs_winding() < DEFAULT_THRESHOLD, "{}", after.max_abs_winding());
+
+    // Without unwinding, every retry draws the same tangling line: the retries are spent and the
+    // back-end's fallback (the least wound candidate) is returned, flagged as not tangle-free.
+    let mut plain = TmpdPlanner::new(StraightPrior::new());
+    plain.unwind = false;
+    let out = plain.plan(&req, &stop, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
+    let decision = plain.last.as_ref().unwrap();
+    assert_eq!(out.stats.restarts, plain.cfg.retries);
+    assert!(!decision.selection.tangle_free && decision.selection.max_abs_winding > DEFAULT_THRESHOLD);
+    assert_eq!(decision.samples.len(), plain.cfg.samples * (1 + plain.cfg.retries));
+}
