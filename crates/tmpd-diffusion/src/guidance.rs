@@ -44,10 +44,11 @@ impl Default for CostConfig {
 }
 
 /// `J_coll = Σ_p Σ_o relu(margin − (sdf_o(p) − r))`, the four walls counted as obstacles, over the
-/// waypoints and `interpolation` evenly spaced points inside each segment, adding `∂J/∂q_i` to `grad` (an interpolated point passes its
-/// gradient to the segment's two ends by its interpolation weights). Summed over the obstacles,
-/// not the nearest one only (MPD): in a narrow passage the pushes of its two sides balance in the
-/// middle, where the nearest-obstacle gradient flips from side to side and never settles.
+/// waypoints and `interpolation` evenly spaced points inside each segment, adding `∂J/∂q_i` to
+/// `grad` (an interpolated point passes its gradient to the segment's two ends by its
+/// interpolation weights). Summed over the obstacles, not the nearest one only (MPD): in a narrow
+/// passage the pushes of its two sides balance in the middle, where the nearest-obstacle gradient
+/// flips from side to side and never settles.
 pub fn collision_cost(
     scene: &Scene,
     robot_radius: f64,

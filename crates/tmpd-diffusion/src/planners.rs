@@ -220,8 +220,8 @@ impl Planner for TmpdPlanner {
 }
 
 /// Beginnings of paths that unwind the tether, for TMPD's retry batches (every candidate so far
-/// tangles it, or none is collision-free): the executed history walked back from the robot by 1/8, 2/8, … of the last
-/// `RETRACE` metres (or all of it, when shorter). A path that retraces the history to a point and
+/// tangles it, or none is collision-free): the executed history walked back from the robot by
+/// 1/8, 2/8, … of the last `RETRACE` metres (or all of it, when shorter). A path that retraces the history to a point and
 /// goes on to the goal from there unwinds everything the tether wrapped after that point — the
 /// turn the tether-blind prior rarely samples, since it is longer than the direct routes. The
 /// history was executed collision-free, so each prefix is too (checked again with its sample).

@@ -1,13 +1,16 @@
-//! The planners' retry logic, driven by a scripted prior that always predicts the straight line
-//! between a sample's two ends: its samples are exactly those lines, so a query fails on cue.
+//! The planners' retries: the prefixes that retrace a hand-made history (TMPD's unwinding
+//! batches), and the retry logic, driven by a scripted prior that always predicts the straight
+//! line between a sample's two ends — its samples are exactly those lines, so a query fails on cue.
 #![allow(clippy::unwrap_used, missing_docs)]
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 use std::sync::Arc;
-use tmpd_diffusion::{Denoiser, DiffusionError, MpdPlanner, NoiseSchedule, Normalizer, Prior, TmpdPlanner};
-use tmpd_geom::{Bounds, Obstacle, Scene, Vec2};
+use tmpd_diffusion::{
+    Denoiser, DiffusionError, MpdPlanner, NoiseSchedule, Normalizer, Prior, TmpdPlanner, retrace_prefixes,
+};
+use tmpd_geom::{Bounds, Obstacle, Scene, Vec2, polyline_length};
 use tmpd_plan::{PlanError, PlanRequest, Planner, StopCondition};
 use tmpd_topo::{DEFAULT_THRESHOLD, FreeSpace, TetherState};
 
@@ -61,7 +64,12 @@ impl Prior for StraightPrior {
 }
 
 fn scene(obstacles: Vec<Obstacle>) -> Scene {
-    Scene { bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) }, obstacles, name: None, source: None }
+    Scene {
+        bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
+        obstacles,
+        name: None,
+        source: None,
+    }
 }
 
 fn request<'a>(scene: &'a Scene, start: Vec2, goal: Vec2, tether: Option<&'a TetherState>) -> PlanRequest<'a> {
@@ -141,4 +149,34 @@ fn when_every_candidate_tangles_tmpd_unwinds_by_retracing_its_history() {
     assert_eq!(out.stats.restarts, plain.cfg.retries);
     assert!(!decision.selection.tangle_free && decision.selection.max_abs_winding > DEFAULT_THRESHOLD);
     assert_eq!(decision.samples.len(), plain.cfg.samples * (1 + plain.cfg.retries));
+}
+
+#[test]
+fn the_prefixes_retrace_the_history_and_the_longest_unwinds_it() {
+    let scene = scene(vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)]);
+    let space = Arc::new(FreeSpace::new(&scene).unwrap());
+    // ¾ turn counter-clockwise around the obstacle (length 1.88 < the 2 m retraced).
+    let history = arc(0.4, PI, 2.5 * PI);
+    let tether = TetherState::from_path(space, &history).unwrap();
+    let total = polyline_length(&history);
+    let prefixes = retrace_prefixes(&tether, &scene, 0.05);
+    assert_eq!(prefixes.len(), 8);
+    for (k, p) in prefixes.iter().enumerate() {
+        assert_eq!(p[0], *history.last().unwrap(), "each starts at the robot");
+        let back: Vec<Vec2> = history.iter().rev().take(p.len()).copied().collect();
+        assert_eq!(*p, back, "and walks the history back");
+        let want = (k + 1) as f64 * total / 8.0;
+        let len = polyline_length(p);
+        assert!(len >= want - 1e-9 && len < want + 0.021, "prefix {k}: {len} vs {want}");
+    }
+    // Retracing all of it winds the tether back to nothing; half of it, by half.
+    let mut back = tether.clone();
+    back.extend(&prefixes[7][1..]).unwrap();
+    assert!(back.max_abs_winding() < 0.01, "{}", back.max_abs_winding());
+    let mut half = tether.clone();
+    half.extend(&prefixes[3][1..]).unwrap();
+    assert!((half.max_abs_winding() - 0.375).abs() < 0.02, "{}", half.max_abs_winding());
+    // History points the robot cannot stand on (here: an obstacle grown over them) end no prefix.
+    let blocked = Scene { obstacles: vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.37)], ..scene.clone() };
+    assert!(retrace_prefixes(&tether, &blocked, 0.05).is_empty());
 }
