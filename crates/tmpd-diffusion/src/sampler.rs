@@ -60,7 +60,8 @@ pub struct SamplerConfig {
     pub retries: usize,
     /// Ours: the noise multiplier of the retry batches. A retry runs where the first batch found
     /// no free (or no tangle-free) sample, i.e. where the prior's usual routes are blocked; hotter
-    /// noise spreads the samples over more routes (Table III: σ_extra 1.8 beats 0.8 on this model).
+    /// noise spreads the samples over more routes (σ_extra 1.8 beat 0.8 in the first Table III,
+    /// with one plain retry).
     pub retry_noise_scale: f64,
     /// Ours: retry batches are guided from `max(guide_fraction, retry_guide_fraction) · T` down
     /// (guided early, the network re-routes a sample around an obstacle instead of through it).

@@ -98,7 +98,7 @@ fn ablation_sweeps_a_sampler_field() {
     let out = d.join("abl");
     let text =
         ok(&tmpd(&["bench", "ablation", "--trials", "1", "--sweep", "samples=6", "--out", &s(&out), "--no-figures"]));
-    assert!(text.contains("| samples | 6 | 1 |"), "{text}");
+    assert!(text.contains("| samples | 6 | 1 |") && text.contains("| Median time (s) |"), "{text}");
     assert!(out.join("samples=6").join("results.json").exists());
     let config: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("samples=6").join("config.json")).unwrap()).unwrap();

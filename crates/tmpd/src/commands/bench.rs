@@ -164,7 +164,7 @@ fn ablation(a: &Ablation) -> Result<()> {
     let sweeps: Vec<String> =
         if a.sweep.is_empty() { PAPER_SWEEPS.map(String::from).to_vec() } else { a.sweep.clone() };
     let mut table = String::from(
-        "| Hyperparameter | Value | Trials | Collision-free reach | Tangle-free | Time/step (s) | Smoothness |\n|---|---|---|---|---|---|---|\n",
+        "| Hyperparameter | Value | Trials | Collision-free reach | Tangle-free | Time/step (s) | Median time (s) | Smoothness |\n|---|---|---|---|---|---|---|---|\n",
     );
     // The sweeps share their default value: a setting equal to one already run reuses its trials
     // (same config, same seed: the same run) instead of running them again.
@@ -195,12 +195,13 @@ fn ablation(a: &Ablation) -> Result<()> {
             let all: Vec<&tmpd_bench::TrialRecord> = records.iter().collect();
             let m = report::summarize(&all, spec.cfg.smoothness_points);
             table += &format!(
-                "| {field} | {value} | {} | {:.1} % | {:.1} % | {:.2} ± {:.2} | {:.1} ± {:.1} |\n",
+                "| {field} | {value} | {} | {:.1} % | {:.1} % | {:.2} ± {:.2} | {:.3} | {:.1} ± {:.1} |\n",
                 m.trials,
                 100.0 * m.reach,
                 100.0 * m.tangle_free,
                 m.time_s.mean,
                 m.time_s.std,
+                m.time_s.median,
                 m.smoothness.mean,
                 m.smoothness.std
             );
