@@ -64,12 +64,7 @@ impl Prior for StraightPrior {
 }
 
 fn scene(obstacles: Vec<Obstacle>) -> Scene {
-    Scene {
-        bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
-        obstacles,
-        name: None,
-        source: None,
-    }
+    Scene::new(Bounds::square(1.0), obstacles)
 }
 
 fn request<'a>(scene: &'a Scene, start: Vec2, goal: Vec2, tether: Option<&'a TetherState>) -> PlanRequest<'a> {

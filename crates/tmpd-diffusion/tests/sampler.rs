@@ -61,12 +61,7 @@ fn setup(modes: &[Vec<Vec2>]) -> (Oracle, Normalizer) {
 }
 
 fn empty_scene() -> Scene {
-    Scene {
-        bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
-        obstacles: vec![],
-        name: None,
-        source: None,
-    }
+    Scene::new(Bounds::square(1.0), vec![])
 }
 
 fn max_dev(a: &[Vec2], b: &[Vec2]) -> f64 {

@@ -66,12 +66,7 @@ fn train_save_load_and_sample() {
     };
     let json = serde_json::to_string(&config).unwrap();
     let model = DiffusionModel::from_bytes(&weights, &json).unwrap();
-    let scene = Scene {
-        bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
-        obstacles: vec![],
-        name: None,
-        source: None,
-    };
+    let scene = Scene::new(Bounds::square(1.0), vec![]);
     let req = SampleRequest {
         scene: &scene,
         robot_radius: 0.05,

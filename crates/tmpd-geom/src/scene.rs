@@ -87,6 +87,10 @@ impl Bounds {
     pub fn size(&self) -> Vec2 {
         self.max - self.min
     }
+    /// The square `[-half, half]²` (the benchmark maps' workspace is `square(1.0)`).
+    pub fn square(half: f64) -> Self {
+        Self { min: Vec2::new(-half, -half), max: Vec2::new(half, half) }
+    }
 }
 
 /// A bounded 2D workspace of circles and boxes.
@@ -103,6 +107,12 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// A scene built in code, without name or source. Not validated: files go through
+    /// [`Scene::from_json_str`], which is.
+    pub fn new(bounds: Bounds, obstacles: Vec<Obstacle>) -> Self {
+        Self { bounds, obstacles, name: None, source: None }
+    }
+
     /// Parses and validates a scene from JSON text (see the design's scene format).
     pub fn from_json_str(text: &str) -> Result<Self, GeomError> {
         let v: Value = serde_json::from_str(text)?;

@@ -8,12 +8,7 @@ use tmpd_plan::{BackendConfig, ClassKey, backend};
 use tmpd_topo::{FreeSpace, TetherState};
 
 fn scene() -> Scene {
-    Scene {
-        bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
-        obstacles: vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)],
-        name: None,
-        source: None,
-    }
+    Scene::new(Bounds::square(1.0), vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)])
 }
 
 /// An arc of radius `r` around the origin from angle `a0` to `a1` (radians).

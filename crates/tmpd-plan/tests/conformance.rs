@@ -123,12 +123,10 @@ fn an_unreachable_goal_ends_in_a_typed_error() {
 fn topo_planners_avoid_the_tangle_that_the_shortest_path_makes() {
     // History: a loop 0.8 times around one circle; the goal lies on the far side, so the short way
     // continues the wrap past 1 turn while a tangle-free path must go back around.
-    let scene = tmpd_geom::Scene {
-        bounds: tmpd_geom::Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
-        obstacles: vec![tmpd_geom::Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)],
-        name: None,
-        source: None,
-    };
+    let scene = tmpd_geom::Scene::new(
+        tmpd_geom::Bounds::square(1.0),
+        vec![tmpd_geom::Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)],
+    );
     let space = Arc::new(FreeSpace::new(&scene).unwrap());
     let hist: Vec<Vec2> = (0..=80)
         .map(|i| std::f64::consts::TAU * 0.8 * i as f64 / 80.0)

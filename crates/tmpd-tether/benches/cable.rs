@@ -8,12 +8,7 @@ use tmpd_geom::{Bounds, Obstacle, Scene, Vec2};
 use tmpd_tether::{CableConfig, simulate};
 
 fn bench(c: &mut Criterion) {
-    let scene = Scene {
-        bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
-        obstacles: vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)],
-        name: None,
-        source: None,
-    };
+    let scene = Scene::new(Bounds::square(1.0), vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)]);
     let mut path = vec![Vec2::new(-0.7, 0.0)];
     path.extend((0..=200).map(|k| {
         let a = PI - 2.5 * PI * k as f64 / 200.0;

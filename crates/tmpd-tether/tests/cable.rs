@@ -6,12 +6,7 @@ use tmpd_geom::{Bounds, Obstacle, Scene, Vec2};
 use tmpd_tether::{Cable, CableConfig, SimReport, TetherError, simulate};
 
 fn scene(obstacles: Vec<Obstacle>) -> Scene {
-    Scene {
-        bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
-        obstacles,
-        name: None,
-        source: None,
-    }
+    Scene::new(Bounds::square(1.0), obstacles)
 }
 
 /// From the anchor (−0.7, 0) onto a circle of radius 0.45 around the origin, `turns` turns

@@ -7,12 +7,7 @@ use tmpd_geom::{Bounds, Obstacle, Scene, Vec2, polyline_length};
 use tmpd_topo::{FreeSpace, TetherState, max_abs, winding_vector};
 
 fn one_circle() -> Scene {
-    Scene {
-        bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
-        obstacles: vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)],
-        name: None,
-        source: None,
-    }
+    Scene::new(Bounds::square(1.0), vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)])
 }
 
 fn arc(r: f64, from: f64, to: f64, n: usize) -> Vec<Vec2> {
@@ -59,12 +54,7 @@ fn half_turn_goes_around_one_side() {
 }
 
 fn scene_of(obstacles: Vec<Obstacle>) -> Scene {
-    Scene {
-        bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
-        obstacles,
-        name: None,
-        source: None,
-    }
+    Scene::new(Bounds::square(1.0), obstacles)
 }
 
 /// A closed loop around `c` of radius `r`, starting and ending at `c + (r, 0)` rotated by `phase`.
