@@ -221,10 +221,11 @@ impl Planner for TmpdPlanner {
 
 /// Beginnings of paths that unwind the tether, for TMPD's retry batches (every candidate so far
 /// tangles it, or none is collision-free): the executed history walked back from the robot by
-/// 1/8, 2/8, … of the last `RETRACE` metres (or all of it, when shorter). A path that retraces the history to a point and
-/// goes on to the goal from there unwinds everything the tether wrapped after that point — the
-/// turn the tether-blind prior rarely samples, since it is longer than the direct routes. The
-/// history was executed collision-free, so each prefix is too (checked again with its sample).
+/// 1/8, 2/8, … of the last `RETRACE` metres (or all of it, when shorter). A path that retraces the
+/// history to a point and goes on to the goal from there unwinds everything the tether wrapped
+/// after that point — the turn the tether-blind prior rarely samples, since it is longer than the
+/// direct routes. The history was executed collision-free, so each prefix is too (checked again
+/// with its sample).
 pub fn retrace_prefixes(tether: &TetherState, scene: &tmpd_geom::Scene, radius: f64) -> Vec<Vec<Vec2>> {
     const RETRACE: f64 = 2.0;
     const PREFIXES: usize = 8;
