@@ -54,7 +54,7 @@ fn main() {
     let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(derive_seed(rec.seed, trial as u64), step as u64));
     println!("before the step: max |W| {:.3}", tether.max_abs_winding());
     match planner.plan(&req, &StopCondition::time(60.0), &mut rng) {
-        Ok(o) => println!("planned in {:.2} s, {} batches", o.stats.time_s, o.stats.restarts + 1),
+        Ok(o) => println!("planned in {:.2} s, {} batches", o.stats.time_s, o.stats.batches.unwrap_or(0)),
         Err(e) => println!("failed: {e}"),
     }
     let Some(last) = &planner.last else { return };

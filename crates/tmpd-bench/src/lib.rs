@@ -4,12 +4,11 @@
 //!   self-contained records ([`lifelong::TrialRecord`]).
 //! - [`runner`]: trials × planners in parallel, resumable from `trials.jsonl`.
 //! - [`report`]: the paper's metrics and tables.
-//! - [`figures`]: the paper's Fig. 4 and Fig. 5; [`render`]: pictures (plotters, SVG or PNG); [`io`]: file input and atomic output.
+//! - [`figures`]: the paper's Fig. 4 and Fig. 5; [`render`]: pictures (plotters, SVG or PNG).
 //! - [`planners`]: the benchmarked planners by name.
 //! - [`tether`]: the physical cable replayed over trials (agreement with the tether model).
 
 pub mod figures;
-pub mod io;
 pub mod lifelong;
 pub mod planners;
 pub mod render;

@@ -1,11 +1,11 @@
 //! Pictures of scenes, paths and taut tethers (plotters, SVG or PNG by file extension).
 
-use crate::io::write_atomic;
 use anyhow::{Result, anyhow, bail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 use tmpd_geom::{Scene, Shape, Vec2};
+use tmpd_io::write_atomic;
 
 /// Something drawn over the scene.
 #[derive(Clone)]

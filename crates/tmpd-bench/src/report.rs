@@ -4,8 +4,7 @@ use crate::lifelong::{TrialRecord, points};
 use crate::planners::PlannerKind;
 use serde::Serialize;
 use std::collections::BTreeMap;
-use tmpd_diffusion::smoothness;
-use tmpd_geom::{polyline_length, resample_polyline};
+use tmpd_geom::{polyline_length, resample_polyline, smoothness};
 
 /// Mean and standard deviation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]

@@ -1,7 +1,6 @@
 //! Runs trials × planners in parallel, appending each finished trial to `trials.jsonl` so that an
 //! interrupted run resumes where it stopped, then writes `results.json` and `table.md`.
 
-use crate::io::write_text_atomic;
 use crate::lifelong::{LifelongConfig, TrialRecord, run_trial};
 use crate::planners::PlannerKind;
 use crate::report::{summarize_all, table_md};
@@ -12,6 +11,7 @@ use std::io::Write;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 use tmpd_diffusion::{DiffusionModel, SamplerConfig};
+use tmpd_io::write_text_atomic;
 
 /// What to run.
 pub struct RunSpec {

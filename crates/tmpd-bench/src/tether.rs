@@ -2,7 +2,6 @@
 //! trial's executed steps are replayed by the robot dragging a simulated cable, which settles after
 //! each step and is checked against the planner's tether model.
 
-use crate::io::write_text_atomic;
 use crate::lifelong::{TrialRecord, points};
 use crate::planners::PlannerKind;
 use crate::report::{MeanStdMedian, with_median};
@@ -12,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 use tmpd_geom::{Scene, Vec2};
+use tmpd_io::write_text_atomic;
 use tmpd_tether::{CableConfig, simulate};
 
 /// One simulated step.

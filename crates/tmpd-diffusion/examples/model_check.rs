@@ -19,7 +19,7 @@ fn main() {
     )
     .unwrap();
     let data_file = args.get(2).map_or("data/dense2d.safetensors", |a| a.as_str());
-    let data = tmpd_plan::Dataset::from_safetensors(&std::fs::read(data_file).unwrap()).unwrap();
+    let data = tmpd_expert::Dataset::from_safetensors(&std::fs::read(data_file).unwrap()).unwrap();
     let scene = tmpd_geom::base_map("dense2d").unwrap();
     let norm = model.normalizer();
     let h = 64;

@@ -27,6 +27,6 @@ pub use error::DiffusionError;
 pub use model::{TemporalUnet, UnetConfig};
 pub use model_file::{DiffusionModel, ModelConfig};
 pub use normalize::Normalizer;
-pub use planners::{MpdPlanner, TmpdDecision, TmpdPlanner, retrace_prefixes, smoothness};
+pub use planners::{MpdPlanner, TmpdDecision, TmpdPlanner, retrace_prefixes};
 pub use sampler::{Denoiser, Prior, SampleRequest, SamplerConfig, sample, standard_normal};
 pub use schedule::{MAX_BETA, NoiseSchedule, ScheduleConfig};

@@ -1,22 +1,18 @@
 //! The diffusion planners: MPD (Carvalho et al.: guided samples, then the collision-free one with
 //! the least length + smoothness) and TMPD (its thermodynamic schedule, then the topological
-//! back-end over the collision-free samples).
+//! back-end over the collision-free samples). Both draw batch after batch (our retries) until they
+//! have what they need, the retries are spent, or the stop condition ends the call: it is read
+//! between batches, its iteration budget counts batches.
 
 use crate::{Prior, SampleRequest, SamplerConfig, sample};
 use rand::Rng;
 use std::sync::Arc;
-use tmpd_geom::{Vec2, polyline_length};
+use tmpd_geom::{Vec2, polyline_length, smoothness};
 use tmpd_plan::{
-    BackendConfig, PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, Selection, StopCondition, backend,
+    BackendConfig, PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, Selection, StopClock, StopCondition,
+    backend,
 };
 use tmpd_topo::{FreeSpace, TetherState};
-
-/// Σ‖Δ²q‖ / dt² over the waypoints with dt = 1/(H−1): the smoothness metric used everywhere
-/// (it fits the paper's magnitudes).
-pub fn smoothness(traj: &[Vec2]) -> f64 {
-    let dt = 1.0 / (traj.len().max(2) - 1) as f64;
-    traj.windows(3).map(|w| (w[2] - w[1] * 2.0 + w[0]).norm()).sum::<f64>() / (dt * dt)
-}
 
 /// The guided samples of one query, over all its batches.
 #[derive(Default)]
@@ -25,8 +21,10 @@ struct Batch {
     samples: Vec<Vec<Vec2>>,
     /// Indices of the collision-free ones.
     free: Vec<usize>,
-    /// [`SamplerConfig::retries`] it took.
-    retries: usize,
+    /// Batches drawn.
+    batches: usize,
+    /// Batches whose samples started where a retrace prefix ends.
+    retraced: usize,
 }
 
 impl Batch {
@@ -42,13 +40,14 @@ impl Batch {
         rng: &mut dyn Rng,
     ) -> Result<(), PlanError> {
         let retry;
-        let cfg = if self.samples.is_empty() {
+        let cfg = if self.batches == 0 {
             cfg
         } else {
-            self.retries += 1;
             retry = cfg.retry_schedule();
             &retry
         };
+        self.batches += 1;
+        self.retraced += usize::from(!prefixes.is_empty());
         let starts: Vec<Vec2> = prefixes.iter().filter_map(|p| p.last().copied()).collect();
         let sreq = SampleRequest {
             scene: req.scene,
@@ -58,7 +57,7 @@ impl Batch {
             starts: &starts,
         };
         let samples = sample(model, model.schedule(), model.normalizer(), &sreq, cfg, rng)
-            .map_err(|e| PlanError::NoPath(format!("sampling failed: {e}")))?;
+            .map_err(|e| PlanError::Model(Box::new(e)))?;
         for (i, s) in samples.into_iter().enumerate() {
             let s = match prefixes.get(i % prefixes.len().max(1)) {
                 Some(p) => p.iter().chain(&s[1..]).copied().collect(),
@@ -72,24 +71,32 @@ impl Batch {
         Ok(())
     }
 
-    /// Draws batches until one has a collision-free sample or the retries are spent.
-    fn until_free(
-        model: &dyn Prior,
-        cfg: &SamplerConfig,
-        req: &PlanRequest,
-        rng: &mut dyn Rng,
-    ) -> Result<Self, PlanError> {
-        let mut batch = Self::default();
-        batch.draw(model, cfg, req, &[], rng)?;
-        while batch.free.is_empty() && batch.retries < cfg.retries {
-            batch.draw(model, cfg, req, &[], rng)?;
-        }
-        Ok(batch)
+    /// Retry batches drawn so far.
+    fn retries(&self) -> usize {
+        self.batches.saturating_sub(1)
     }
-}
 
-fn no_free_sample(n: usize) -> PlanError {
-    PlanError::NoPath(format!("none of the {n} samples is collision-free"))
+    /// The sampling counters.
+    fn stats(&self, clock: &StopClock) -> PlanStats {
+        PlanStats {
+            time_s: clock.elapsed_s(),
+            batches: Some(self.batches),
+            retries: Some(self.retries()),
+            samples: Some(self.samples.len()),
+            free_samples: Some(self.free.len()),
+            ..PlanStats::default()
+        }
+    }
+
+    /// Why the call ends without a path: the retries are spent with no free sample.
+    fn no_free_sample(&self) -> PlanError {
+        PlanError::NoFreeSample { batches: self.batches, samples: self.samples.len() }
+    }
+
+    /// The stop condition ended the call.
+    fn timeout(&self, best: Option<Vec<Vec2>>, clock: &StopClock) -> PlanError {
+        PlanError::Timeout { best, iterations: self.batches, time_s: clock.elapsed_s() }
+    }
 }
 
 /// The MPD planner.
@@ -121,15 +128,24 @@ impl Planner for MpdPlanner {
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
         req.validate()?;
         let clock = stop.start();
-        let Batch { samples, free, retries } = Batch::until_free(&*self.model, &self.cfg, req, rng)?;
-        let cost = |t: &Vec<Vec2>| polyline_length(t) + self.smoothness_weight * smoothness(t);
-        let best = free.iter().map(|&i| &samples[i]).min_by(|a, b| cost(a).total_cmp(&cost(b)));
-        let stats =
-            PlanStats { time_s: clock.elapsed_s(), iterations: samples.len(), nodes: free.len(), restarts: retries };
-        match best {
-            Some(path) => Ok(PlanOutcome { path: path.clone(), stats }),
-            None => Err(no_free_sample(samples.len())),
+        // Batches until one has a collision-free sample, the retries are spent, or time is up.
+        let mut batch = Batch::default();
+        loop {
+            batch.draw(&*self.model, &self.cfg, req, &[], rng)?;
+            if !batch.free.is_empty() {
+                break;
+            }
+            if batch.retries() >= self.cfg.retries {
+                return Err(batch.no_free_sample());
+            }
+            if clock.should_stop_now(batch.batches) {
+                return Err(batch.timeout(None, &clock));
+            }
         }
+        let cost = |t: &Vec<Vec2>| polyline_length(t) + self.smoothness_weight * smoothness(t);
+        let best = batch.free.iter().map(|&i| &batch.samples[i]).min_by(|a, b| cost(a).total_cmp(&cost(b)));
+        let path = best.cloned().ok_or_else(|| batch.no_free_sample())?;
+        Ok(PlanOutcome { path, stats: batch.stats(&clock), tangle_free: None })
     }
 }
 
@@ -160,7 +176,7 @@ pub struct TmpdPlanner {
 }
 
 impl TmpdPlanner {
-    /// TMPD with the paper's settings.
+    /// TMPD with its sampling schedule and the paper's back-end, plus our unwinding retries.
     pub fn new(model: Arc<dyn Prior>) -> Self {
         Self { model, cfg: SamplerConfig::tmpd(), backend: BackendConfig::default(), unwind: true, last: None }
     }
@@ -195,27 +211,33 @@ impl Planner for TmpdPlanner {
         let (candidates, selection) = loop {
             let candidates: Vec<Vec<Vec2>> = batch.free.iter().map(|&i| batch.samples[i].clone()).collect();
             let selection = backend::select(tether, &candidates, &self.backend)?;
-            let spent = batch.retries >= self.cfg.retries;
+            let spent = batch.retries() >= self.cfg.retries;
             match selection {
                 Some(selection) if selection.tangle_free || spent => break (candidates, selection),
-                None if spent => return Err(no_free_sample(batch.samples.len())),
+                None if spent => return Err(batch.no_free_sample()),
+                selection if clock.should_stop_now(batch.batches) => {
+                    // The back-end's fallback (best-scored, tangling) is the best so far.
+                    let best = selection.map(|s| candidates[s.candidate].clone());
+                    return Err(batch.timeout(best, &clock));
+                }
                 _ => {}
             }
-            let plain = candidates.is_empty() && batch.retries == 0;
+            let plain = candidates.is_empty() && batch.retries() == 0;
             let prefixes =
                 if self.unwind && !plain { retrace_prefixes(tether, req.scene, req.robot_radius) } else { vec![] };
             batch.draw(&*self.model, &self.cfg, req, &prefixes, rng)?;
         };
-        let Batch { samples, free, retries } = batch;
         let path = candidates[selection.candidate].clone();
+        let tangle_free = Some(selection.tangle_free);
         let stats = PlanStats {
-            time_s: clock.elapsed_s(),
-            iterations: samples.len(),
-            nodes: selection.classes.len(),
-            restarts: retries,
+            retraced: Some(batch.retraced),
+            classes: Some(selection.classes.len()),
+            classes_evaluated: Some(selection.evaluated),
+            ..batch.stats(&clock)
         };
+        let Batch { samples, free, .. } = batch;
         self.last = Some(TmpdDecision { samples, free, selection });
-        Ok(PlanOutcome { path, stats })
+        Ok(PlanOutcome { path, stats, tangle_free })
     }
 }
 

@@ -458,7 +458,7 @@ fn tensors_bytes(mut tensors: Vec<(String, Tensor)>) -> Result<Vec<u8>> {
 
 /// Normalised training data from an expert dataset; the normaliser is `norm` (fine-tuning keeps
 /// the model's) or else fitted on all its points.
-pub fn prepare(dataset: &tmpd_plan::Dataset, norm: Option<Normalizer>) -> (TrainData, Normalizer) {
+pub fn prepare(dataset: &tmpd_expert::Dataset, norm: Option<Normalizer>) -> (TrainData, Normalizer) {
     let norm = norm.unwrap_or_else(|| Normalizer::fit(dataset.points.iter().copied()));
     let x = dataset
         .points

@@ -77,7 +77,7 @@ fn the_scripted_prior_samples_straight_lines() {
     let (a, b) = (Vec2::new(-0.5, -0.5), Vec2::new(0.6, 0.3));
     let mut mpd = MpdPlanner::new(StraightPrior::new());
     let out = mpd.plan(&request(&s, a, b, None), &StopCondition::default(), &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
-    assert_eq!(out.stats.restarts, 0, "a free first batch needs no retry");
+    assert_eq!((out.stats.batches, out.stats.retries), (Some(1), Some(0)), "a free first batch needs no retry");
     for (j, p) in out.path.iter().enumerate() {
         let want = a + (b - a) * (j as f64 / (H - 1) as f64);
         assert!(p.dist(want) < 1e-3, "waypoint {j}: {p:?} vs {want:?}");
@@ -99,12 +99,12 @@ fn a_goal_no_sample_reaches_spends_every_retry_then_fails() {
     mpd.cfg.retries = 2;
     let err = mpd.plan(&req, &StopCondition::default(), &mut ChaCha8Rng::seed_from_u64(0)).unwrap_err();
     let n = mpd.cfg.samples * 3;
-    assert!(matches!(&err, PlanError::NoPath(m) if m.contains(&format!("none of the {n} samples"))), "{err}");
+    assert!(matches!(err, PlanError::NoFreeSample { batches: 3, samples } if samples == n), "{err}");
     let mut tmpd = TmpdPlanner::new(StraightPrior::new());
     tmpd.cfg.retries = 2;
     let err = tmpd.plan(&req, &StopCondition::default(), &mut ChaCha8Rng::seed_from_u64(0)).unwrap_err();
     let n = tmpd.cfg.samples * 3;
-    assert!(matches!(&err, PlanError::NoPath(m) if m.contains(&format!("none of the {n} samples"))), "{err}");
+    assert!(matches!(err, PlanError::NoFreeSample { batches: 3, samples } if samples == n), "{err}");
 }
 
 fn arc(r: f64, a0: f64, a1: f64) -> Vec<Vec2> {
@@ -127,7 +127,8 @@ fn when_every_candidate_tangles_tmpd_unwinds_by_retracing_its_history() {
     let mut tmpd = TmpdPlanner::new(StraightPrior::new());
     let out = tmpd.plan(&req, &stop, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
     let decision = tmpd.last.as_ref().unwrap();
-    assert_eq!(out.stats.restarts, 1, "one unwinding retry suffices");
+    assert_eq!((out.stats.retries, out.stats.retraced), (Some(1), Some(1)), "one unwinding retry suffices");
+    assert_eq!(out.tangle_free, Some(true));
     assert!(decision.selection.tangle_free && decision.selection.max_abs_winding < DEFAULT_THRESHOLD);
     assert_eq!(out.path[0], robot);
     assert_eq!(out.path[1], history[history.len() - 2], "the chosen path backs up along the history");
@@ -141,7 +142,8 @@ fn when_every_candidate_tangles_tmpd_unwinds_by_retracing_its_history() {
     plain.unwind = false;
     let out = plain.plan(&req, &stop, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
     let decision = plain.last.as_ref().unwrap();
-    assert_eq!(out.stats.restarts, plain.cfg.retries);
+    assert_eq!((out.stats.retries, out.stats.retraced), (Some(plain.cfg.retries), Some(0)));
+    assert_eq!(out.tangle_free, Some(false), "the fallback is flagged");
     assert!(!decision.selection.tangle_free && decision.selection.max_abs_winding > DEFAULT_THRESHOLD);
     assert_eq!(decision.samples.len(), plain.cfg.samples * (1 + plain.cfg.retries));
 }

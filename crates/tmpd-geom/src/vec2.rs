@@ -97,6 +97,13 @@ pub fn polyline_length(points: &[Vec2]) -> f64 {
     points.windows(2).map(|w| w[0].dist(w[1])).sum()
 }
 
+/// `Σ‖q[i+1] − 2q[i] + q[i−1]‖ / dt²` over the waypoints with `dt = 1/(H−1)`: the smoothness metric
+/// of the benchmarks and of MPD's choice among samples (it fits the paper's magnitudes).
+pub fn smoothness(points: &[Vec2]) -> f64 {
+    let dt = 1.0 / (points.len().max(2) - 1) as f64;
+    points.windows(3).map(|w| (w[2] - w[1] * 2.0 + w[0]).norm()).sum::<f64>() / (dt * dt)
+}
+
 /// `n` points evenly spaced by arc length along a polyline.
 pub fn resample_polyline(path: &[Vec2], n: usize) -> Vec<Vec2> {
     let total = polyline_length(path);

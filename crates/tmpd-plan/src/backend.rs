@@ -4,22 +4,12 @@
 //! that order and return the first whose taut tether passes the veto `max |W| < W_th`; when none
 //! passes, the best-scored one (the paper's fallback).
 
+use crate::PlanError;
 use serde::{Deserialize, Serialize};
 use tmpd_geom::{Vec2, polyline_length};
-use tmpd_topo::{Barrier, DEFAULT_THRESHOLD, HomotopyKey, TetherState, TopoError, same_winding_class, winding_vector};
-
-/// How candidates are grouped into classes.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ClassKey {
-    /// The exact homotopy key (default).
-    Exact,
-    /// The reference code's rule: winding vectors within `tolerance` (L∞).
-    Winding {
-        /// 0.3 in the reference code.
-        tolerance: f64,
-    },
-}
+use tmpd_topo::{
+    Barrier, ClassKey, DEFAULT_THRESHOLD, HomotopyKey, TetherState, Veto, same_winding_class, winding_vector,
+};
 
 /// Back-end settings; the defaults are the paper's.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -31,7 +21,7 @@ pub struct BackendConfig {
     pub barrier: Barrier,
     /// The veto threshold `W_th`.
     pub threshold: f64,
-    /// How candidates are grouped.
+    /// How candidates are grouped (the reference code: winding vectors within 0.3).
     pub class_key: ClassKey,
 }
 
@@ -78,14 +68,18 @@ pub struct Selection {
 }
 
 /// Runs Algorithm 1 on `candidates` (collision-free paths from the tether's end to the goal).
-/// `None` when there are no candidates.
+/// `None` when there are no candidates; an empty candidate is an error.
 pub fn select(
     tether: &TetherState,
     candidates: &[Vec<Vec2>],
     cfg: &BackendConfig,
-) -> Result<Option<Selection>, TopoError> {
+) -> Result<Option<Selection>, PlanError> {
+    if let Some(index) = candidates.iter().position(|c| c.is_empty()) {
+        return Err(PlanError::EmptyCandidate { index });
+    }
     let space = tether.space();
     let centers = space.centers();
+    let veto = Veto::new(cfg.threshold);
     let mut classes: Vec<(ClassScore, Option<HomotopyKey>, Vec<f64>)> = Vec::new();
     for (i, cand) in candidates.iter().enumerate() {
         let w = winding_vector(cand, centers);
@@ -132,7 +126,7 @@ pub fn select(
         next.extend(&candidates[class.candidate][1..])?;
         let w = next.max_abs_winding();
         first_winding.get_or_insert(w);
-        if w < cfg.threshold {
+        if veto.allows(next.winding()) {
             let candidate = class.candidate;
             return Ok(Some(Selection {
                 candidate,

@@ -1,4 +1,5 @@
-//! The error type of `tmpd-plan`.
+//! The error type of `tmpd-plan`: why a planner returned no path, with fields that say what
+//! happened (tests and front ends match on the variant, never on the message).
 
 use tmpd_geom::Vec2;
 
@@ -21,19 +22,62 @@ pub enum PlanError {
         /// The robot radius used.
         radius: f64,
     },
-    /// The stop condition ended the search first; `best` is the best partial result, if any.
+    /// The robot radius is negative or not finite.
+    #[error("the robot radius {radius} is not a finite non-negative number")]
+    InvalidRadius {
+        /// The radius given.
+        radius: f64,
+    },
+    /// The tether of the request does not end at the start.
+    #[error("the tether ends at ({x}, {y}), not at the start", x = end.x, y = end.y)]
+    TetherNotAtStart {
+        /// Where the tether ends.
+        end: Vec2,
+    },
+    /// The stop condition ended the search first; `best` is the best result so far, if any (for
+    /// TMPD: the back-end's best-scored candidate, which tangles).
     #[error("no path found before the stop condition ({iterations} iterations, {time_s:.3} s)")]
     Timeout {
-        /// Best path found so far (it may not reach the goal).
+        /// Best path found so far (it may not reach the goal, or may tangle).
         best: Option<Vec<Vec2>>,
-        /// Iterations done.
+        /// Iterations done, in the planner's unit (samples, expansions, batches).
         iterations: usize,
         /// Time spent.
         time_s: f64,
     },
-    /// The search space was exhausted: no path exists under the planner's constraints.
-    #[error("no path exists ({0})")]
-    NoPath(String),
+    /// A graph search expanded every tangle-free state it could reach without finding the goal.
+    #[error("no tangle-free path: the search exhausted its {states} reachable states ({expanded} expanded)")]
+    SearchExhausted {
+        /// States expanded.
+        expanded: usize,
+        /// States created.
+        states: usize,
+    },
+    /// A sampling-based planner spent its trees (restarts) without a path.
+    #[error("no tangle-free path after {trees} trees of {iterations_per_tree} iterations")]
+    TreesExhausted {
+        /// Trees grown.
+        trees: usize,
+        /// Iterations per tree.
+        iterations_per_tree: usize,
+    },
+    /// None of the diffusion samples is collision-free.
+    #[error("none of the {samples} samples of {batches} batches is collision-free")]
+    NoFreeSample {
+        /// Batches drawn.
+        batches: usize,
+        /// Samples drawn.
+        samples: usize,
+    },
+    /// A candidate handed to the back-end has no points.
+    #[error("candidate {index} has no points")]
+    EmptyCandidate {
+        /// Its index in the candidate list.
+        index: usize,
+    },
+    /// The generative model failed (its own error type is the source).
+    #[error("the model failed: {0}")]
+    Model(#[source] Box<dyn std::error::Error + Send + Sync>),
     /// The tether state could not be updated (the path is invalid for the topology).
     #[error(transparent)]
     Topo(#[from] tmpd_topo::TopoError),

@@ -6,27 +6,20 @@
 //! - [`RrtConnect`]: bidirectional RRT with exact edge checks.
 //! - [`TopoRrt`], [`TopoAstar`]: the paper's topology-aware baselines.
 //! - [`backend::select`]: TMPD's topological back-end (Algorithm 1) over any candidate pool.
-//! - Expert data (MPD): [`bspline::smooth`] → [`gpmp::optimize`], chained by [`expert_trajectory`];
-//!   [`generate_context`] makes one context of the [`Dataset`] (safetensors I/O).
+//!
+//! The expert-data pipeline (B-spline, GPMP, dataset) lives in `tmpd-expert`.
 
 pub mod backend;
-mod banded;
-pub mod bspline;
-mod dataset;
 mod error;
-mod expert;
-pub mod gpmp;
 mod planner;
 mod rrt_connect;
 mod topo_astar;
 mod topo_rrt;
 mod tree;
 
-pub use backend::{BackendConfig, ClassKey, ClassScore, Selection};
-pub use dataset::{ContextData, DataConfig, Dataset, DatasetError, Rejections, generate_context};
+pub use backend::{BackendConfig, ClassScore, Selection};
 pub use error::PlanError;
-pub use expert::{ExpertConfig, ExpertReject, expert_trajectory};
 pub use planner::{PlanOutcome, PlanRequest, PlanStats, Planner, StopClock, StopCondition};
 pub use rrt_connect::{RrtConnect, RrtConnectConfig};
-pub use topo_astar::{AstarKey, TopoAstar, TopoAstarConfig};
+pub use topo_astar::{TopoAstar, TopoAstarConfig};
 pub use topo_rrt::{TopoRrt, TopoRrtConfig};

@@ -3,7 +3,7 @@
 
 use crate::PlanError;
 use rand::Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
 use tmpd_geom::{Scene, Vec2};
 use tmpd_topo::TetherState;
@@ -24,14 +24,21 @@ pub struct PlanRequest<'a> {
 }
 
 impl PlanRequest<'_> {
-    /// Checks the start and the goal (bounds and clearance).
+    /// Checks the robot radius, the start and the goal (bounds and clearance), and that the
+    /// tether ends at the start.
     pub fn validate(&self) -> Result<(), PlanError> {
         let r = self.robot_radius;
+        if !(r.is_finite() && r >= 0.0) {
+            return Err(PlanError::InvalidRadius { radius: r });
+        }
         if !(self.start.is_finite() && self.scene.point_is_free(self.start, r)) {
             return Err(PlanError::InvalidStart { point: self.start, radius: r });
         }
         if !(self.goal.is_finite() && self.scene.point_is_free(self.goal, r)) {
             return Err(PlanError::InvalidGoal { point: self.goal, radius: r });
+        }
+        if let Some(t) = self.tether.filter(|t| t.end().dist(self.start) > 1e-9) {
+            return Err(PlanError::TetherNotAtStart { end: t.end() });
         }
         Ok(())
     }
@@ -69,10 +76,18 @@ pub struct StopClock {
 }
 
 impl StopClock {
-    /// Whether the search must stop at iteration `it` (time is read every 64 iterations).
+    /// Whether the search must stop at iteration `it` (time is read every 64 iterations: for
+    /// loops whose iterations take microseconds).
     pub fn should_stop(&self, it: usize) -> bool {
-        self.cond.max_iterations.is_some_and(|n| it >= n)
-            || (it % 64 == 0 && self.cond.max_time.is_some_and(|t| self.started.elapsed() >= t))
+        self.cond.max_iterations.is_some_and(|n| it >= n) || (it % 64 == 0 && self.time_is_up())
+    }
+    /// Whether the search must stop after `it` iterations, reading the time every call (for
+    /// iterations that take milliseconds or more, such as a diffusion batch).
+    pub fn should_stop_now(&self, it: usize) -> bool {
+        self.cond.max_iterations.is_some_and(|n| it >= n) || self.time_is_up()
+    }
+    fn time_is_up(&self) -> bool {
+        self.cond.max_time.is_some_and(|t| self.started.elapsed() >= t)
     }
     /// Seconds since the start.
     pub fn elapsed_s(&self) -> f64 {
@@ -80,17 +95,49 @@ impl StopClock {
     }
 }
 
-/// Counters of one planning call.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+/// What one planning call did. Each planner fills the fields that name its own work and leaves
+/// the others `None` (absent from the JSON).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlanStats {
     /// Wall-clock time of the call.
     pub time_s: f64,
-    /// Iterations (samples, expansions, ...).
-    pub iterations: usize,
-    /// Nodes in the search structure.
-    pub nodes: usize,
-    /// Restarts (Topo-RRT).
-    pub restarts: usize,
+    /// Search planners: iterations of the main loop (RRT samples, A* expansions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub iterations: Option<usize>,
+    /// Search planners: nodes in the search structure (tree nodes, A* states).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub nodes: Option<usize>,
+    /// Topo-RRT: new trees grown after a failed one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub restarts: Option<usize>,
+    /// Diffusion planners: batches of samples drawn (the first plus the retries).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub batches: Option<usize>,
+    /// Diffusion planners: batches after the first (on the hotter retry schedule).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub retries: Option<usize>,
+    /// TMPD: retry batches whose samples first retrace the executed history.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub retraced: Option<usize>,
+    /// Diffusion planners: samples drawn over all batches.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples: Option<usize>,
+    /// Diffusion planners: collision-free samples (TMPD's candidates).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub free_samples: Option<usize>,
+    /// TMPD: homotopy classes among the candidates.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub classes: Option<usize>,
+    /// TMPD: classes whose taut tether the back-end computed before one passed the veto.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub classes_evaluated: Option<usize>,
+}
+
+impl PlanStats {
+    /// The stats of a search planner.
+    pub fn search(time_s: f64, iterations: usize, nodes: usize) -> Self {
+        Self { time_s, iterations: Some(iterations), nodes: Some(nodes), ..Self::default() }
+    }
 }
 
 /// A found path with its statistics.
@@ -100,6 +147,9 @@ pub struct PlanOutcome {
     pub path: Vec<Vec2>,
     /// Counters.
     pub stats: PlanStats,
+    /// The planner's own verdict on whether the taut tether of the request's tether ∪ `path` is
+    /// tangle-free; `None` from a tether-blind planner, which makes no claim.
+    pub tangle_free: Option<bool>,
 }
 
 /// A motion planner. It takes its randomness from the caller (never a global RNG), so the same

@@ -93,9 +93,8 @@ impl Planner for RrtConnect {
                     if !a_is_start {
                         path.reverse();
                     }
-                    let stats =
-                        PlanStats { time_s: clock.elapsed_s(), iterations: it, nodes: a.len() + b.len(), restarts: 0 };
-                    return Ok(PlanOutcome { path, stats });
+                    let stats = PlanStats::search(clock.elapsed_s(), it, a.len() + b.len());
+                    return Ok(PlanOutcome { path, stats, tangle_free: None });
                 }
             }
             std::mem::swap(&mut a, &mut b);

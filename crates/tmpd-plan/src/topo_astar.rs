@@ -13,20 +13,7 @@ use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 use std::sync::Arc;
 use tmpd_geom::Vec2;
-use tmpd_topo::{DEFAULT_THRESHOLD, FreeSpace, SleeveArena, angle_turns, cut_crossing};
-
-/// How Topo-A* tells homotopy classes apart in its closed set.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum AstarKey {
-    /// The exact reduced sleeve.
-    Exact,
-    /// The winding vector rounded to multiples of `quantum` (the paper's code: 0.1).
-    Winding {
-        /// Quantisation step.
-        quantum: f64,
-    },
-}
+use tmpd_topo::{ClassKey, DEFAULT_THRESHOLD, FreeSpace, SleeveArena, Veto, angle_turns, cut_crossing, winding_cell};
 
 /// Topo-A* parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -34,18 +21,16 @@ pub enum AstarKey {
 pub struct TopoAstarConfig {
     /// Lattice spacing (the paper: 0.01; its code: 0.005).
     pub resolution: f64,
-    /// Homotopy key of the closed set.
-    pub key: AstarKey,
+    /// Homotopy key of the closed set: the exact reduced sleeve, or the winding vector rounded to
+    /// multiples of the tolerance (the paper's code: 0.1).
+    pub key: ClassKey,
     /// Tangle threshold `W_th`.
     pub threshold: f64,
-    /// Robot radius used instead of the request's (the paper relaxes it to 0.02 for the grid);
-    /// `None` keeps the request's.
-    pub robot_radius: Option<f64>,
 }
 
 impl Default for TopoAstarConfig {
     fn default() -> Self {
-        Self { resolution: 0.01, key: AstarKey::Exact, threshold: DEFAULT_THRESHOLD, robot_radius: Some(0.02) }
+        Self { resolution: 0.01, key: ClassKey::Exact, threshold: DEFAULT_THRESHOLD }
     }
 }
 
@@ -78,7 +63,7 @@ impl TopoAstar {
 const MOVES: [(i32, i32); 8] = [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)];
 
 /// A lattice point and a homotopy key (a sleeve id, or a quantised winding vector).
-type ClassKey = ((i32, i32), Box<[i32]>);
+type StateKey = ((i32, i32), Box<[i32]>);
 
 struct State {
     cell: (i32, i32),
@@ -97,12 +82,10 @@ impl Planner for TopoAstar {
     }
 
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, _rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
-        let r = self.cfg.robot_radius.unwrap_or(req.robot_radius);
-        let req = PlanRequest { robot_radius: r, ..*req };
         req.validate()?;
         let clock = stop.start();
-        let scene = req.scene;
-        let (res, th) = (self.cfg.resolution, self.cfg.threshold);
+        let (scene, r) = (req.scene, req.robot_radius);
+        let (res, veto) = (self.cfg.resolution, Veto::new(self.cfg.threshold));
         let centers: Vec<Vec2> = scene.obstacles.iter().map(|o| o.shape.center()).collect();
         let m = centers.len();
         let base = req.tether.map_or_else(|| vec![0.0; m], |t| t.winding().to_vec());
@@ -114,8 +97,8 @@ impl Planner for TopoAstar {
             }
         };
         let mut arena = match self.cfg.key {
-            AstarKey::Exact => Some(SleeveArena::new(self.space_for(scene)?)),
-            AstarKey::Winding { .. } => None,
+            ClassKey::Exact => Some(SleeveArena::new(self.space_for(scene)?)),
+            ClassKey::Winding { .. } => None,
         };
         let root_sleeve = match &mut arena {
             Some(a) => a.root(req.start)?,
@@ -123,7 +106,7 @@ impl Planner for TopoAstar {
         };
         let mut states = vec![State { cell: (0, 0), parent: u32::MAX, g: 0.0, sleeve: root_sleeve }];
         let mut crossings: Vec<i32> = vec![0; m];
-        let mut best: HashMap<ClassKey, u32> = HashMap::new();
+        let mut best: HashMap<StateKey, u32> = HashMap::new();
         let mut open = BinaryHeap::new();
         let h = |p: Vec2| p.dist(req.goal);
         open.push(Reverse((h(req.start).to_bits(), 0u32)));
@@ -147,7 +130,7 @@ impl Planner for TopoAstar {
                     cg[k] += cut_crossing(p, req.goal, centers[k]) as i32;
                 }
                 winding_at(req.goal, &cg, &mut w);
-                if w.iter().all(|x| x.abs() < th) {
+                if veto.allows(&w) {
                     let mut path = vec![req.goal];
                     let mut i = si;
                     while i != u32::MAX {
@@ -156,9 +139,8 @@ impl Planner for TopoAstar {
                     }
                     path.reverse();
                     path.dedup();
-                    let stats =
-                        PlanStats { time_s: clock.elapsed_s(), iterations: it, nodes: states.len(), restarts: 0 };
-                    return Ok(PlanOutcome { path, stats });
+                    let stats = PlanStats::search(clock.elapsed_s(), it, states.len());
+                    return Ok(PlanOutcome { path, stats, tangle_free: Some(true) });
                 }
             }
             for (d, &(dx, dy)) in MOVES.iter().enumerate() {
@@ -173,7 +155,7 @@ impl Planner for TopoAstar {
                     nc_cr[k] += cut_crossing(p, q, centers[k]) as i32;
                 }
                 winding_at(q, &nc_cr, &mut w);
-                if !w.iter().all(|x| x.abs() < th) {
+                if !veto.allows(&w) {
                     continue;
                 }
                 let (nsleeve, key): (u32, Box<[i32]>) = match (&mut arena, self.cfg.key) {
@@ -181,10 +163,8 @@ impl Planner for TopoAstar {
                         let s = a.step(sleeve, p, q)?;
                         (s, Box::new([s as i32]))
                     }
-                    (None, AstarKey::Winding { quantum }) => {
-                        (0, w.iter().map(|x| (x / quantum).round() as i32).collect())
-                    }
-                    (None, AstarKey::Exact) => (0, Box::new([])),
+                    (None, ClassKey::Winding { tolerance }) => (0, winding_cell(&w, tolerance)),
+                    (None, ClassKey::Exact) => (0, Box::new([])),
                 };
                 let ng = g + p.dist(q);
                 let entry = best.entry((nc, key)).or_insert(u32::MAX);
@@ -202,6 +182,6 @@ impl Planner for TopoAstar {
                 open.push(Reverse(((ng + h(q)).to_bits(), id)));
             }
         }
-        Err(PlanError::NoPath("the tangle-free reachable lattice is exhausted".into()))
+        Err(PlanError::SearchExhausted { expanded: it, states: states.len() })
     }
 }

@@ -11,7 +11,7 @@ use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopConditi
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 use tmpd_geom::Vec2;
-use tmpd_topo::{DEFAULT_THRESHOLD, add_segment_winding};
+use tmpd_topo::{DEFAULT_THRESHOLD, Veto, add_segment_winding};
 
 /// Topo-RRT parameters; defaults from the paper and its code.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -42,11 +42,6 @@ pub struct TopoRrt {
     pub cfg: TopoRrtConfig,
 }
 
-/// Whether `base + w` stays below the threshold everywhere.
-fn untangled(base: &[f64], w: &[f64], th: f64) -> bool {
-    base.iter().zip(w).all(|(a, b)| (a + b).abs() < th)
-}
-
 impl Planner for TopoRrt {
     fn name(&self) -> &'static str {
         "topo-rrt"
@@ -62,7 +57,7 @@ impl Planner for TopoRrt {
         let centers: Vec<Vec2> = req.scene.obstacles.iter().map(|o| o.shape.center()).collect();
         let m = centers.len();
         let base = req.tether.map_or_else(|| vec![0.0; m], |t| t.winding().to_vec());
-        let (r, th, step) = (req.robot_radius, self.cfg.threshold, self.cfg.step);
+        let (r, veto, step) = (req.robot_radius, Veto::new(self.cfg.threshold), self.cfg.step);
         let mut it = 0;
         let mut w = vec![0.0; m];
         for restart in 0..=self.cfg.restarts {
@@ -83,29 +78,27 @@ impl Planner for TopoRrt {
                 }
                 w.copy_from_slice(&wind[n * m..(n + 1) * m]);
                 add_segment_winding(from, to, &centers, &mut w);
-                if !untangled(&base, &w, th) {
+                if !veto.allows_sum(&base, &w) {
                     continue;
                 }
                 let i = tree.add(to, n);
                 wind.extend_from_slice(&w);
                 if to.dist(req.goal) <= step && req.scene.segment_is_free(to, req.goal, r) {
                     add_segment_winding(to, req.goal, &centers, &mut w);
-                    if untangled(&base, &w, th) {
+                    if veto.allows_sum(&base, &w) {
                         let mut path = tree.path_to(i);
                         if to != req.goal {
                             path.push(req.goal);
                         }
                         let stats = PlanStats {
-                            time_s: clock.elapsed_s(),
-                            iterations: it,
-                            nodes: tree.len(),
-                            restarts: restart,
+                            restarts: Some(restart),
+                            ..PlanStats::search(clock.elapsed_s(), it, tree.len())
                         };
-                        return Ok(PlanOutcome { path, stats });
+                        return Ok(PlanOutcome { path, stats, tangle_free: Some(true) });
                     }
                 }
             }
         }
-        Err(PlanError::NoPath(format!("no tangle-free path after {} trees", self.cfg.restarts + 1)))
+        Err(PlanError::TreesExhausted { trees: self.cfg.restarts + 1, iterations_per_tree: self.cfg.iterations })
     }
 }

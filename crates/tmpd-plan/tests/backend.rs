@@ -4,7 +4,8 @@
 use std::f64::consts::PI;
 use std::sync::Arc;
 use tmpd_geom::{Bounds, Obstacle, Scene, Vec2};
-use tmpd_plan::{BackendConfig, ClassKey, backend};
+use tmpd_plan::{BackendConfig, backend};
+use tmpd_topo::ClassKey;
 use tmpd_topo::{FreeSpace, TetherState};
 
 fn scene() -> Scene {

@@ -115,7 +115,14 @@ fn an_unreachable_goal_ends_in_a_typed_error() {
             PlanRequest { scene: &scene, robot_radius: 0.05, start: Vec2::new(-0.5, -0.5), goal: g, tether: None };
         let stop = StopCondition { max_time: Some(std::time::Duration::from_secs(20)), max_iterations: Some(20_000) };
         let e = planner.plan(&req, &stop, &mut ChaCha8Rng::seed_from_u64(0)).unwrap_err();
-        assert!(matches!(e, PlanError::Timeout { .. } | PlanError::NoPath(_)), "{}: {e}", planner.name());
+        assert!(
+            matches!(
+                e,
+                PlanError::Timeout { .. } | PlanError::SearchExhausted { .. } | PlanError::TreesExhausted { .. }
+            ),
+            "{}: {e}",
+            planner.name()
+        );
     }
 }
 

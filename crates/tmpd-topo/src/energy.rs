@@ -57,9 +57,39 @@ impl Barrier {
 /// The paper's tangle threshold `W_th`.
 pub const DEFAULT_THRESHOLD: f64 = 0.95;
 
-/// Tangled when `max_i |W_i| ≥ threshold` (paper, tangle-free constraint).
+/// The tangle-free constraint `max_i |W_i| < W_th` (paper Sec. IV): the one test that every planner,
+/// the back-end and the benchmark apply to a winding vector. A NaN winding never passes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Veto {
+    /// `W_th`.
+    pub threshold: f64,
+}
+
+impl Default for Veto {
+    fn default() -> Self {
+        Self { threshold: DEFAULT_THRESHOLD }
+    }
+}
+
+impl Veto {
+    /// The veto at `threshold`.
+    pub fn new(threshold: f64) -> Self {
+        Self { threshold }
+    }
+    /// Whether a tether of winding vector `winding` is tangle-free.
+    pub fn allows(&self, winding: &[f64]) -> bool {
+        winding.iter().all(|w| w.abs() < self.threshold)
+    }
+    /// [`Veto::allows`] of `base + add` (windings add over concatenation), without allocating.
+    pub fn allows_sum(&self, base: &[f64], add: &[f64]) -> bool {
+        base.len() == add.len() && base.iter().zip(add).all(|(a, b)| (a + b).abs() < self.threshold)
+    }
+}
+
+/// Tangled when `max_i |W_i| ≥ threshold`: the negation of [`Veto::allows`].
 pub fn is_tangled(winding: &[f64], threshold: f64) -> bool {
-    crate::max_abs(winding) >= threshold
+    !Veto::new(threshold).allows(winding)
 }
 
 #[cfg(test)]
@@ -76,5 +106,8 @@ mod tests {
         assert!((b.phi(k - 1e-9) - b.phi(k + 1e-9)).abs() < 1e-6);
         assert!(b.phi(1.0).is_finite() && b.phi(1.0) > b.phi(0.9));
         assert!(is_tangled(&[0.1, -0.95], 0.95) && !is_tangled(&[0.94], 0.95));
+        assert!(is_tangled(&[f64::NAN], 0.95), "a NaN winding never passes");
+        let v = Veto::default();
+        assert!(v.allows_sum(&[0.5, -0.5], &[0.4, -0.4]) && !v.allows_sum(&[0.5], &[0.45]));
     }
 }

@@ -132,7 +132,7 @@ fn data_is_deterministic_resumable_and_documented() {
     assert_eq!(meta["trajectories"], 12);
     assert_eq!(meta["tensors"]["trajectories"], serde_json::json!([12, 64, 2]));
     let bytes = std::fs::read(&a).unwrap();
-    let ds = tmpd_plan::Dataset::from_safetensors(&bytes).unwrap();
+    let ds = tmpd_expert::Dataset::from_safetensors(&bytes).unwrap();
     assert_eq!((ds.len(), ds.horizon), (12, 64));
     assert_eq!(ds.context, vec![0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2]);
     // One thread gives the same file.
@@ -159,10 +159,10 @@ fn data_is_deterministic_resumable_and_documented() {
     // Resume: a journal holding context 1 and a torn line; the result is the same file.
     let c = d.join("c.safetensors");
     let header = serde_json::json!({"journal": "tmpd data", "map": "dense2d", "seed": 5,
-        "config": tmpd_plan::DataConfig { contexts: 3, per_context: 4, ..Default::default() }});
+        "config": tmpd_expert::DataConfig { contexts: 3, per_context: 4, ..Default::default() }});
     let scene = tmpd_geom::base_map("dense2d").unwrap();
-    let cfg = tmpd_plan::DataConfig { contexts: 3, per_context: 4, ..Default::default() };
-    let ctx1 = tmpd_plan::generate_context(&scene, &cfg, 5, 1);
+    let cfg = tmpd_expert::DataConfig { contexts: 3, per_context: 4, ..Default::default() };
+    let ctx1 = tmpd_expert::generate_context(&scene, &cfg, 5, 1);
     std::fs::write(
         c.with_extension("partial.jsonl"),
         format!("{header}\n{}\n{{\"index\": 2, \"sta", serde_json::to_string(&ctx1).unwrap()),
@@ -186,5 +186,5 @@ fn data_is_deterministic_resumable_and_documented() {
     fails_with(&tmpd(&["data", "--map", "atlantis", "--out", &s(&c)]), "unknown base map");
     fails_with(&tmpd(&["data", "--robot-radius", "NaN", "--out", &s(&c)]), "--robot-radius");
     // Corrupt files are clear errors.
-    assert!(tmpd_plan::Dataset::from_safetensors(b"not a file").is_err());
+    assert!(tmpd_expert::Dataset::from_safetensors(b"not a file").is_err());
 }

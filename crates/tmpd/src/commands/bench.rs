@@ -7,9 +7,9 @@
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
-use tmpd_bench::io::write_text_atomic;
 use tmpd_bench::{LifelongConfig, PlannerKind, RunSpec, figures, report, runner};
 use tmpd_diffusion::SamplerConfig;
+use tmpd_io::write_text_atomic;
 
 /// Arguments of `tmpd bench`.
 #[derive(clap::Args)]

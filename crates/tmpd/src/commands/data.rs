@@ -11,9 +11,9 @@ use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
-use tmpd_bench::io::{write_atomic, write_text_atomic};
+use tmpd_expert::{ContextData, DataConfig, Dataset, Rejections, generate_context};
 use tmpd_geom::base_map;
-use tmpd_plan::{ContextData, DataConfig, Dataset, Rejections, generate_context};
+use tmpd_io::{write_atomic, write_text_atomic};
 
 /// Arguments of `tmpd data`.
 #[derive(clap::Args)]

@@ -5,11 +5,11 @@
 
 use anyhow::Result;
 use std::path::PathBuf;
-use tmpd_bench::io::write_text_atomic;
 use tmpd_bench::render::{Layer, render_to_file};
 use tmpd_bench::{LifelongConfig, PlannerKind, lifelong};
 use tmpd_diffusion::TmpdPlanner;
 use tmpd_geom::{path_to_json_string, polyline_length};
+use tmpd_io::write_text_atomic;
 
 /// Arguments of `tmpd demo`.
 #[derive(clap::Args)]

@@ -26,8 +26,8 @@ impl SceneAndPath {
     /// chord tolerance); errors name the file.
     pub fn read(&self) -> anyhow::Result<(tmpd_geom::Scene, Vec<tmpd_geom::Vec2>)> {
         use anyhow::Context;
-        let s = tmpd_bench::io::read_scene(&self.scene)?;
-        let p = tmpd_bench::io::read_path(&self.path)?;
+        let s = tmpd_io::read_scene(&self.scene)?;
+        let p = tmpd_io::read_path(&self.path)?;
         s.check_path(&p, 0.0, tmpd_topo::PATH_TOLERANCE)
             .with_context(|| format!("path file {} is not collision-free", self.path.display()))?;
         Ok((s, p))

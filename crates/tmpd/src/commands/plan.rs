@@ -6,11 +6,11 @@ use rand_chacha::ChaCha8Rng;
 use serde_json::json;
 use std::path::PathBuf;
 use std::sync::Arc;
-use tmpd_bench::io::{read_path, read_scene};
 use tmpd_diffusion::{MpdPlanner, TmpdPlanner};
 use tmpd_geom::Vec2;
-use tmpd_plan::{AstarKey, PlanRequest, Planner, RrtConnect, StopCondition, TopoAstar, TopoAstarConfig, TopoRrt};
-use tmpd_topo::{DEFAULT_THRESHOLD, FreeSpace, PATH_TOLERANCE, TetherState};
+use tmpd_io::{read_path, read_scene};
+use tmpd_plan::{PlanRequest, Planner, RrtConnect, StopCondition, TopoAstar, TopoAstarConfig, TopoRrt};
+use tmpd_topo::{ClassKey, DEFAULT_THRESHOLD, FreeSpace, PATH_TOLERANCE, TetherState};
 
 /// The planners `tmpd plan` knows.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -46,8 +46,8 @@ impl PlannerName {
             PlannerName::TopoAstar => Box::new(TopoAstar::new(TopoAstarConfig {
                 resolution: a.astar_resolution,
                 key: match a.astar_key {
-                    KeyName::Exact => AstarKey::Exact,
-                    KeyName::Winding => AstarKey::Winding { quantum: 0.1 },
+                    KeyName::Exact => ClassKey::Exact,
+                    KeyName::Winding => ClassKey::Winding { tolerance: 0.1 },
                 },
                 ..TopoAstarConfig::default()
             })),

@@ -3,8 +3,8 @@
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 use std::sync::Arc;
-use tmpd_bench::io::{read_path, read_scene};
 use tmpd_bench::render::{Layer, render_to_file};
+use tmpd_io::{read_path, read_scene};
 use tmpd_topo::{FreeSpace, PATH_TOLERANCE, taut_tether};
 
 /// Arguments of `tmpd render`.

@@ -2,8 +2,8 @@
 
 use anyhow::Result;
 use std::path::PathBuf;
-use tmpd_bench::io::write_text_atomic;
 use tmpd_geom::{SceneGenConfig, base_map, random_scene};
+use tmpd_io::write_text_atomic;
 
 /// Arguments of `tmpd scene`.
 #[derive(clap::Args)]

@@ -9,10 +9,10 @@ use sha2::{Digest, Sha256};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use tmpd_bench::io::{write_atomic, write_text_atomic};
 use tmpd_diffusion::train::{TrainConfig, TrainState, Trainer, prepare};
 use tmpd_diffusion::{ModelConfig, ScheduleConfig, UnetConfig};
-use tmpd_plan::Dataset;
+use tmpd_expert::Dataset;
+use tmpd_io::{write_atomic, write_text_atomic};
 
 /// Arguments of `tmpd train`.
 #[derive(clap::Args)]

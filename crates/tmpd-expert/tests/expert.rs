@@ -3,8 +3,8 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use tmpd_expert::{ExpertConfig, expert_trajectory};
 use tmpd_geom::{Vec2, base_map};
-use tmpd_plan::{ExpertConfig, expert_trajectory};
 
 #[test]
 fn expert_trajectories_are_smooth_and_collision_free() {

@@ -3,10 +3,10 @@
 
 use crate::bspline::{BSplineConfig, smooth};
 use crate::gpmp::{GpmpConfig, optimize};
-use crate::{PlanRequest, Planner, RrtConnect, RrtConnectConfig, StopCondition};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use tmpd_geom::{Scene, Vec2};
+use tmpd_plan::{PlanRequest, Planner, RrtConnect, RrtConnectConfig, StopCondition};
 
 /// Parameters of the expert pipeline.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
