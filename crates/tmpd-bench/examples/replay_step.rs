@@ -44,10 +44,10 @@ fn main() {
     let mut planner = TmpdPlanner::new(model);
     // `UNWIND=0|1` and `RETRIES=n` override the planner's settings.
     if let Ok(u) = std::env::var("UNWIND") {
-        planner.unwind = u == "1";
+        planner.cfg.unwind = u == "1";
     }
     if let Ok(r) = std::env::var("RETRIES") {
-        planner.cfg.retries = r.parse().unwrap();
+        planner.cfg.sampler.retries = r.parse().unwrap();
     }
     let req =
         PlanRequest { scene: &scene, robot_radius: rec.robot_radius, start: tether.end(), goal, tether: Some(&tether) };

@@ -2,13 +2,32 @@
 //! TMPD's candidate pool with the chosen path and its taut tether (Fig. 4).
 
 use crate::lifelong::{LifelongConfig, TrialRecord, make_trial, replay, run_trial};
-use crate::planners::PlannerKind;
 use crate::render::{Layer, Panel, render_panels};
 use anyhow::{Result, bail};
+use std::collections::BTreeSet;
 use std::path::Path;
 use std::sync::Arc;
+use tmpd_diffusion::PlannerKind;
 use tmpd_diffusion::{DiffusionModel, SamplerConfig, TmpdPlanner};
 use tmpd_geom::{Scene, Vec2};
+
+/// The trial Fig. 5 shows: the first in which every planner executed a step, so that every panel
+/// has a path to compare; else the first trial of the records. `None` without records.
+pub fn side_by_side_trial(records: &[TrialRecord]) -> Option<usize> {
+    let trials: BTreeSet<usize> = records.iter().map(|r| r.trial).collect();
+    let moved = |i: usize| records.iter().filter(|r| r.trial == i).all(|r| r.steps.iter().any(|s| s.path.len() > 1));
+    trials.iter().copied().find(|&i| moved(i)).or_else(|| trials.first().copied())
+}
+
+/// The trial Fig. 4 shows: the first in which TMPD planned a step (the figure draws a step's
+/// candidate pool). `None` when TMPD planned no step of any trial.
+pub fn candidate_pool_trial(records: &[TrialRecord]) -> Option<usize> {
+    records
+        .iter()
+        .filter(|r| r.planner == PlannerKind::Tmpd && r.steps.iter().any(|s| !s.path.is_empty()))
+        .map(|r| r.trial)
+        .min()
+}
 
 /// Fig. 5: every planner's executed history (blue) and final taut tether (red) on trial `i`.
 pub fn side_by_side(records: &[TrialRecord], i: usize, out: &Path) -> Result<()> {
@@ -47,7 +66,7 @@ pub fn candidate_pool(
 ) -> Result<()> {
     let mut planner = TmpdPlanner::new(model.clone());
     if let Some(s) = sampler {
-        planner.cfg = s.clone();
+        planner.cfg.sampler = s.clone();
     }
     /// The step shown: the one whose back-end evaluated the most classes.
     struct Shown {

@@ -5,17 +5,15 @@
 //! - [`runner`]: trials × planners in parallel, resumable from `trials.jsonl`.
 //! - [`report`]: the paper's metrics and tables.
 //! - [`figures`]: the paper's Fig. 4 and Fig. 5; [`render`]: pictures (plotters, SVG or PNG).
-//! - [`planners`]: the benchmarked planners by name.
 //! - [`tether`]: the physical cable replayed over trials (agreement with the tether model).
 
 pub mod figures;
 pub mod lifelong;
-pub mod planners;
 pub mod render;
 pub mod report;
 pub mod runner;
 pub mod tether;
 
 pub use lifelong::{LifelongConfig, StepRecord, TrialRecord, run_trial};
-pub use planners::PlannerKind;
+pub use tmpd_diffusion::PlannerKind;
 pub use runner::{RunSpec, run};

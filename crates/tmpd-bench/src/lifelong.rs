@@ -2,7 +2,7 @@
 //! an anchor visits waypoints in turn; each planner plans each step from the current position
 //! with the tether state, the step is executed and the tether updated.
 
-use crate::planners::PlannerKind;
+use tmpd_diffusion::PlannerKind;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -123,7 +123,7 @@ pub fn run_trial<P: Planner + ?Sized>(
     let (scene, anchor, waypoints) = make_trial(cfg, seed, i)?;
     let space = Arc::new(FreeSpace::new(&scene)?);
     let mut tether = TetherState::new(space, anchor)?;
-    let radius = kind.robot_radius();
+    let radius = kind.benchmark_robot_radius();
     let mut steps = Vec::new();
     let mut position = anchor;
     for (k, &goal) in waypoints.iter().enumerate() {

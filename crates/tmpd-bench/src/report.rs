@@ -1,7 +1,7 @@
 //! Metrics over trial records (paper Sec. V-A, "Evaluation Metrics") and the tables.
 
 use crate::lifelong::{TrialRecord, points};
-use crate::planners::PlannerKind;
+use tmpd_diffusion::PlannerKind;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use tmpd_geom::{polyline_length, resample_polyline, smoothness};

@@ -2,16 +2,16 @@
 //! interrupted run resumes where it stopped, then writes `results.json` and `table.md`.
 
 use crate::lifelong::{LifelongConfig, TrialRecord, run_trial};
-use crate::planners::PlannerKind;
 use crate::report::{summarize_all, table_md};
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
 use serde_json::json;
-use std::io::Write;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
-use tmpd_diffusion::{DiffusionModel, SamplerConfig};
-use tmpd_io::write_text_atomic;
+use tmpd_diffusion::PlannerKind;
+use tmpd_diffusion::{DiffusionModel, Prior, SamplerConfig};
+use tmpd_io::{Journal, write_text_atomic};
+use tmpd_plan::Planner;
 
 /// What to run.
 pub struct RunSpec {
@@ -33,6 +33,16 @@ pub struct RunSpec {
 }
 
 impl RunSpec {
+    /// Builds planner `k` from the registry, with the run's sampler for the diffusion planners.
+    pub fn planner(&self, k: PlannerKind) -> Result<Box<dyn Planner + Send>> {
+        let overrides = match (&self.sampler, k.uses_model()) {
+            (Some(s), true) => json!({ "sampler": s }),
+            _ => serde_json::Value::Null,
+        };
+        let model = self.model.clone().map(|m| m as Arc<dyn Prior>);
+        Ok(k.build(model, &overrides)?)
+    }
+
     /// The configuration as recorded in `config.json` and `results.json`.
     pub fn config_json(&self) -> serde_json::Value {
         json!({
@@ -41,37 +51,25 @@ impl RunSpec {
             "planners": self.planners.iter().map(|k| k.name()).collect::<Vec<_>>(),
             "lifelong": self.cfg,
             "sampler": self.sampler,
-            // What each planner actually runs with, defaults included.
+            // What each planner actually runs with, defaults included, and the robot radius the
+            // benchmark plans and checks it at (the paper's relaxed 0.02 for Topo-A*).
             "settings": self.planners.iter().map(|&k| {
-                let settings = k.build(self.model.as_ref(), self.sampler.as_ref()).map(|p| p.settings());
-                (k.name().to_string(), settings.unwrap_or_default())
+                let mut settings = self.planner(k).map(|p| p.settings()).unwrap_or_default();
+                if let Some(obj) = settings.as_object_mut() {
+                    obj.insert("robot_radius".into(), json!(k.benchmark_robot_radius()));
+                }
+                (k.name().to_string(), settings)
             }).collect::<serde_json::Map<_, _>>(),
             "model": self.model.as_ref().map(|m| serde_json::to_value(&m.config).unwrap_or_default()),
         })
     }
 }
 
-/// Reads the finished trials of an earlier run in `dir` (dropping a line cut short by an
-/// interruption) and rewrites the file without it.
-fn resume(path: &Path) -> Result<Vec<TrialRecord>> {
-    let Ok(text) = std::fs::read_to_string(path) else { return Ok(Vec::new()) };
-    let mut records = Vec::new();
-    let mut clean = String::new();
-    for (n, line) in text.lines().enumerate() {
-        match serde_json::from_str::<TrialRecord>(line) {
-            Ok(r) => {
-                records.push(r);
-                clean += line;
-                clean.push('\n');
-            }
-            Err(e) if n + 1 == text.lines().count() => {
-                eprintln!("dropping the unfinished last line of {} ({e})", path.display())
-            }
-            Err(e) => bail!("{} line {}: {e}", path.display(), n + 1),
-        }
-    }
-    write_text_atomic(path, &clean)?;
-    Ok(records)
+/// The journal of finished trials, `trials.jsonl`, with the trials an earlier run in the same
+/// folder finished (a last line cut short by an interruption is dropped). It has no header: every
+/// line is one self-contained trial record.
+fn resume(path: &Path) -> Result<(Journal, Vec<TrialRecord>)> {
+    Ok(Journal::open_json(path, None)?)
 }
 
 /// Runs (or resumes) `spec` into `dir`; `progress(done, total)` after every trial. Returns every
@@ -90,7 +88,7 @@ pub fn run(spec: &RunSpec, dir: &Path, progress: &(dyn Fn(usize, usize) + Sync))
         write_text_atomic(&config_path, &serde_json::to_string_pretty(&config)?)?;
     }
     let jsonl = dir.join("trials.jsonl");
-    let mut records = resume(&jsonl)?;
+    let (journal, mut records) = resume(&jsonl)?;
     records.retain(|r| spec.planners.contains(&r.planner) && r.trial < spec.trials);
     let todo: Vec<(PlannerKind, usize)> = spec
         .planners
@@ -99,21 +97,17 @@ pub fn run(spec: &RunSpec, dir: &Path, progress: &(dyn Fn(usize, usize) + Sync))
         .filter(|&(k, i)| !records.iter().any(|r| r.planner == k && r.trial == i))
         .collect();
     let total = spec.planners.len() * spec.trials;
-    let file = std::fs::OpenOptions::new().create(true).append(true).open(&jsonl)?;
-    let sink = Mutex::new((file, records.len(), Vec::new()));
+    let sink = Mutex::new((records.len(), Vec::new()));
     progress(records.len(), total);
     let one = |&(k, i): &(PlannerKind, usize)| -> Result<()> {
-        let mut planner = k.build(spec.model.as_ref(), spec.sampler.as_ref())?;
+        let mut planner = spec.planner(k)?;
         let rec = run_trial(&spec.cfg, spec.seed, i, k, &mut *planner, &mut |_, _, _| {})
             .with_context(|| format!("trial {i} with {}", k.name()))?;
-        let line = serde_json::to_string(&rec)?;
+        journal.append_json(&rec)?;
         let mut s = sink.lock().map_err(|_| anyhow::anyhow!("a trial thread panicked"))?;
-        writeln!(s.0, "{line}")
-            .and_then(|()| s.0.flush())
-            .with_context(|| format!("cannot append to {}", jsonl.display()))?;
-        s.1 += 1;
-        s.2.push(rec);
-        progress(s.1, total);
+        s.0 += 1;
+        s.1.push(rec);
+        progress(s.0, total);
         Ok(())
     };
     let (diffusion, classical): (Vec<_>, Vec<_>) = todo.into_iter().partition(|(k, _)| k.uses_model());
@@ -124,7 +118,7 @@ pub fn run(spec: &RunSpec, dir: &Path, progress: &(dyn Fn(usize, usize) + Sync))
         Some(j) if j > 1 => pool(j)?.install(|| diffusion.par_iter().try_for_each(one))?,
         _ => diffusion.iter().try_for_each(one)?,
     }
-    let new = sink.into_inner().map_err(|_| anyhow::anyhow!("a trial thread panicked"))?.2;
+    let new = sink.into_inner().map_err(|_| anyhow::anyhow!("a trial thread panicked"))?.1;
     records.extend(new);
     records.sort_by_key(|r| (r.planner, r.trial));
     write_results(spec, dir, &records)?;

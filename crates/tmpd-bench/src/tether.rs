@@ -3,7 +3,7 @@
 //! each step and is checked against the planner's tether model.
 
 use crate::lifelong::{TrialRecord, points};
-use crate::planners::PlannerKind;
+use tmpd_diffusion::PlannerKind;
 use crate::report::{MeanStdMedian, with_median};
 use anyhow::{Context, Result};
 use rayon::prelude::*;

@@ -41,8 +41,12 @@ fn metrics_follow_their_definitions() {
     assert!((m.topo_energy.mean - 3.0).abs() < 1e-12 && (m.topo_energy.std - 1.0).abs() < 1e-12);
     // Steps of reached trials only: lengths 1, 2, 1.
     assert!((m.path_length.mean - 4.0 / 3.0).abs() < 1e-12);
-    // Straight steps are perfectly smooth; the corner is not.
-    assert!(m.smoothness.mean > 0.0);
+    // Straight steps are perfectly smooth. The corner, resampled to 64 points 2/63 apart, has its
+    // vertex between points 31 and 32: the second differences there are both (-1, 1)/63, and
+    // every other one is zero, so its smoothness is 2·√2/63 / dt² = 126·√2 (dt = 1/63).
+    let corner = 126.0 * 2f64.sqrt();
+    assert!((m.smoothness.mean - corner / 3.0).abs() < 1e-9, "{:?}", m.smoothness);
+    assert!((m.smoothness.std - 84.0).abs() < 1e-9, "population std of (0, 126·√2, 0): {:?}", m.smoothness);
     let r = resample_polyline(&[Vec2::new(0.0, 0.0), Vec2::new(3.0, 0.0)], 4);
     assert!(r.iter().enumerate().all(|(i, p)| (p.x - i as f64).abs() < 1e-12 && p.y == 0.0));
 }

@@ -51,11 +51,16 @@ fn main() -> Result<()> {
     let x: Vec<f32> = Tensor::rand(-1f32, 1.0, n * h * 2, &dev)?.to_vec1()?;
     let data = TrainData { x, horizon: h, context: (0..n as i64).map(|i| i / 8).collect() };
     let train_cfg = TrainConfig { batch: 128, val_fraction: 0.0, ..Default::default() };
-    let mut trainer = Trainer::new(&cfg, &train_cfg, data)?;
-    let train_b128_ms = median_ms(2, train_runs, || trainer.train_step().map(|_| ()))?;
+    let mut trainer = Trainer::new(&cfg, &train_cfg, data).map_err(candle_core::Error::wrap)?;
+    let train_b128_ms =
+        median_ms(2, train_runs, || trainer.train_step().map(|_| ()).map_err(candle_core::Error::wrap))?;
 
     // Forward: the trainer's weights loaded the way the sampler loads a model file.
-    let vb = VarBuilder::from_buffered_safetensors(trainer.ema_safetensors()?, DType::F32, &dev)?;
+    let vb = VarBuilder::from_buffered_safetensors(
+        trainer.ema_safetensors().map_err(candle_core::Error::wrap)?,
+        DType::F32,
+        &dev,
+    )?;
     let net = TemporalUnet::new(&cfg, vb)?;
     let fast = InferenceUnet::new(&net)?;
     let (mut forward_ms, mut candle_forward_ms) = (Vec::new(), Vec::new());

@@ -10,6 +10,10 @@
 //! - [`TemporalUnet`]: MPD's temporal U-Net on candle; [`train`]: its DDPM training;
 //!   [`DiffusionModel`]: a trained model from disk; [`MpdPlanner`], [`TmpdPlanner`]: the
 //!   diffusion planners.
+//! - [`PlannerKind`]: the registry of every planner (classical and diffusion): names, construction
+//!   from settings, the benchmark's robot radius.
+//! - [`ScriptedPrior`]: a prior with no network whose samples are scripted paths (tests of the
+//!   planners' logic).
 //! - [`kernels`]: the fast CPU convolution and GroupNorm + Mish behind the network.
 
 mod error;
@@ -19,14 +23,18 @@ pub mod model;
 mod model_file;
 mod normalize;
 mod planners;
+mod registry;
 mod sampler;
 mod schedule;
+mod scripted;
 pub mod train;
 
 pub use error::DiffusionError;
 pub use model::{TemporalUnet, UnetConfig};
 pub use model_file::{DiffusionModel, ModelConfig};
 pub use normalize::Normalizer;
-pub use planners::{MpdPlanner, TmpdDecision, TmpdPlanner, retrace_prefixes};
+pub use planners::{MpdConfig, MpdPlanner, TmpdConfig, TmpdDecision, TmpdPlanner, retrace_prefixes};
+pub use registry::PlannerKind;
 pub use sampler::{Denoiser, Prior, SampleRequest, SamplerConfig, sample, standard_normal};
 pub use schedule::{MAX_BETA, NoiseSchedule, ScheduleConfig};
+pub use scripted::ScriptedPrior;

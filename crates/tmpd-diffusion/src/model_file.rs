@@ -1,11 +1,76 @@
 //! A trained model on disk: `model.safetensors` (EMA weights) and `model.json` (network shape,
-//! schedule, normaliser, training record), loaded with clear errors.
+//! schedule, normaliser, training record), loaded with typed errors that name the missing or
+//! misshapen tensor; and the reading of named tensors that training checkpoints share.
 
 use crate::model::InferenceUnet;
 use crate::{Denoiser, DiffusionError, NoiseSchedule, Normalizer, Prior, ScheduleConfig, TemporalUnet, UnetConfig};
-use candle_core::{DType, Device};
+use candle_core::safetensors::Load;
+use candle_core::{DType, Device, Shape, Tensor};
 use candle_nn::VarBuilder;
 use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::sync::Mutex;
+
+/// The named tensors of safetensors bytes, on the CPU.
+pub(crate) fn read_tensors(bytes: &[u8]) -> Result<HashMap<String, Tensor>, DiffusionError> {
+    let st = safetensors::SafeTensors::deserialize(bytes).map_err(DiffusionError::Safetensors)?;
+    st.tensors().into_iter().map(|(name, view)| Ok((name, view.load(&Device::Cpu)?))).collect()
+}
+
+/// Tensor `name` of `tensors` as f32, if it has the shape `expected`.
+pub(crate) fn tensor_for(
+    tensors: &HashMap<String, Tensor>,
+    name: &str,
+    expected: &[usize],
+) -> Result<Tensor, DiffusionError> {
+    let t = tensors.get(name).ok_or_else(|| DiffusionError::MissingTensor { name: name.into() })?;
+    if t.dims() != expected {
+        return Err(DiffusionError::TensorShape {
+            name: name.into(),
+            expected: expected.to_vec(),
+            found: t.dims().to_vec(),
+        });
+    }
+    Ok(t.to_dtype(DType::F32)?)
+}
+
+/// A weights file as the network's `VarBuilder` reads it. candle's own errors name a missing or
+/// misshapen tensor only in prose, so the first such failure is kept here as a typed error.
+struct Weights {
+    tensors: HashMap<String, Tensor>,
+    failure: Mutex<Option<DiffusionError>>,
+}
+
+impl Weights {
+    /// The typed error behind `e`, if it came from a tensor lookup here.
+    fn error(&self, e: candle_core::Error) -> DiffusionError {
+        self.failure.lock().ok().and_then(|mut f| f.take()).unwrap_or(DiffusionError::Candle(e))
+    }
+}
+
+impl candle_nn::var_builder::SimpleBackend for &Weights {
+    fn get(&self, s: Shape, name: &str, _: candle_nn::Init, dtype: DType, dev: &Device) -> candle_core::Result<Tensor> {
+        match tensor_for(&self.tensors, name, s.dims()) {
+            Ok(t) => t.to_dtype(dtype)?.to_device(dev),
+            Err(e) => {
+                let message = e.to_string();
+                if let Ok(mut f) = self.failure.lock() {
+                    f.get_or_insert(e);
+                }
+                Err(candle_core::Error::Msg(message))
+            }
+        }
+    }
+
+    fn get_unchecked(&self, name: &str, dtype: DType, dev: &Device) -> candle_core::Result<Tensor> {
+        let t = self.tensors.get(name).ok_or_else(|| candle_core::Error::CannotFindTensor { path: name.into() })?;
+        t.to_dtype(dtype)?.to_device(dev)
+    }
+
+    fn contains_tensor(&self, name: &str) -> bool {
+        self.tensors.contains_key(name)
+    }
+}
 
 /// `model.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -22,6 +87,15 @@ pub struct ModelConfig {
     pub training: serde_json::Value,
 }
 
+impl ModelConfig {
+    /// Checks the network shape, the schedule and the normaliser (see their `validate`).
+    pub fn validate(&self) -> Result<(), DiffusionError> {
+        self.unet.validate()?;
+        self.schedule.validate()?;
+        self.normalizer.validate()
+    }
+}
+
 /// A loaded model: the network, its schedule and normaliser.
 pub struct DiffusionModel {
     /// The configuration it was loaded with.
@@ -33,16 +107,15 @@ pub struct DiffusionModel {
 }
 
 impl DiffusionModel {
-    /// Loads from the bytes of `model.safetensors` and the text of `model.json`.
+    /// Loads from the bytes of `model.safetensors` and the text of `model.json`; the config is
+    /// validated before any tensor is read, and every tensor against the network's shape.
     pub fn from_bytes(weights: &[u8], config_json: &str) -> Result<Self, DiffusionError> {
-        let config: ModelConfig =
-            serde_json::from_str(config_json).map_err(|e| DiffusionError::Model(format!("model config: {e}")))?;
-        let device = Device::Cpu;
-        let vb = VarBuilder::from_buffered_safetensors(weights.to_vec(), DType::F32, &device)
-            .map_err(|e| DiffusionError::Model(format!("model weights are not a valid safetensors file: {e}")))?;
-        let net = TemporalUnet::new(&config.unet, vb)
-            .map_err(|e| DiffusionError::Model(format!("model weights do not match the network in the config: {e}")))?;
-        let net = InferenceUnet::new(&net).map_err(|e| DiffusionError::Model(format!("model weights: {e}")))?;
+        let config: ModelConfig = serde_json::from_str(config_json).map_err(DiffusionError::ModelJson)?;
+        config.validate()?;
+        let weights = Weights { tensors: read_tensors(weights)?, failure: Mutex::new(None) };
+        let vb = VarBuilder::from_backend(Box::new(&weights), DType::F32, Device::Cpu);
+        let net = TemporalUnet::new(&config.unet, vb).map_err(|e| weights.error(e))?;
+        let net = InferenceUnet::new(&net)?;
         let schedule = NoiseSchedule::exponential(&config.schedule);
         Ok(Self { config, schedule, net })
     }
@@ -59,7 +132,7 @@ impl Denoiser for DiffusionModel {
     }
 
     fn predict_noise(&self, x: &[f32], batch: usize, t: usize) -> Result<Vec<f32>, DiffusionError> {
-        self.net.forward(x, batch, t).map_err(|e| DiffusionError::Model(e.to_string()))
+        Ok(self.net.forward(x, batch, t)?)
     }
 }
 

@@ -1,5 +1,6 @@
 //! Per-dimension min/max normalisation of positions to [-1, 1] (MPD), stored with the model.
 
+use crate::DiffusionError;
 use serde::{Deserialize, Serialize};
 use tmpd_geom::Vec2;
 
@@ -30,6 +31,17 @@ impl Normalizer {
             }
         }
         Self { min, max }
+    }
+
+    /// Checks that both ranges are finite and not empty, so that normalising divides by a
+    /// positive width.
+    pub fn validate(&self) -> Result<(), DiffusionError> {
+        let ok = (0..2).all(|d| self.min[d].is_finite() && self.max[d].is_finite() && self.max[d] > self.min[d]);
+        if ok {
+            Ok(())
+        } else {
+            Err(DiffusionError::invalid("normalizer", self, "finite, with max > min in each dimension"))
+        }
     }
 
     /// World → model.
@@ -63,5 +75,14 @@ mod tests {
         assert_eq!(n.scale(), [1.0, 1.0]);
         let flat = Normalizer::fit([[1.0, 1.0]]);
         assert!(flat.normalize(Vec2::new(1.0, 1.0)).iter().all(|x| x.is_finite()));
+        assert!(n.validate().is_ok() && flat.validate().is_ok());
+    }
+
+    #[test]
+    fn an_empty_or_non_finite_range_is_invalid() {
+        for (min, max) in [([0.0, 0.0], [1.0, 0.0]), ([0.0, 0.0], [1.0, f64::NAN]), ([0.0, 2.0], [1.0, 1.0])] {
+            let n = Normalizer { min, max };
+            assert!(matches!(n.validate(), Err(DiffusionError::InvalidConfig { field: "normalizer", .. })), "{n:?}");
+        }
     }
 }

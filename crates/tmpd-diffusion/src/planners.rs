@@ -6,6 +6,7 @@
 
 use crate::{Prior, SampleRequest, SamplerConfig, sample};
 use rand::Rng;
+use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use tmpd_geom::{Vec2, polyline_length, smoothness};
 use tmpd_plan::{
@@ -99,20 +100,34 @@ impl Batch {
     }
 }
 
-/// The MPD planner.
-pub struct MpdPlanner {
-    /// The trained model.
-    pub model: Arc<dyn Prior>,
-    /// The sampling schedule (MPD's by default).
-    pub cfg: SamplerConfig,
+/// MPD's settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MpdConfig {
+    /// The sampling schedule ([`SamplerConfig::mpd`]: MPD's, plus our retries).
+    pub sampler: SamplerConfig,
     /// Weight of smoothness against length when choosing among collision-free samples.
     pub smoothness_weight: f64,
 }
 
+impl Default for MpdConfig {
+    fn default() -> Self {
+        Self { sampler: SamplerConfig::mpd(), smoothness_weight: 1e-3 }
+    }
+}
+
+/// The MPD planner.
+pub struct MpdPlanner {
+    /// The trained model.
+    pub model: Arc<dyn Prior>,
+    /// Its settings.
+    pub cfg: MpdConfig,
+}
+
 impl MpdPlanner {
-    /// MPD with its own schedule.
+    /// MPD with its default settings.
     pub fn new(model: Arc<dyn Prior>) -> Self {
-        Self { model, cfg: SamplerConfig::mpd(), smoothness_weight: 1e-3 }
+        Self { model, cfg: MpdConfig::default() }
     }
 }
 
@@ -122,7 +137,7 @@ impl Planner for MpdPlanner {
     }
 
     fn settings(&self) -> serde_json::Value {
-        serde_json::json!({"sampler": self.cfg, "smoothness_weight": self.smoothness_weight})
+        serde_json::to_value(&self.cfg).unwrap_or_default()
     }
 
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
@@ -131,18 +146,18 @@ impl Planner for MpdPlanner {
         // Batches until one has a collision-free sample, the retries are spent, or time is up.
         let mut batch = Batch::default();
         loop {
-            batch.draw(&*self.model, &self.cfg, req, &[], rng)?;
+            batch.draw(&*self.model, &self.cfg.sampler, req, &[], rng)?;
             if !batch.free.is_empty() {
                 break;
             }
-            if batch.retries() >= self.cfg.retries {
+            if batch.retries() >= self.cfg.sampler.retries {
                 return Err(batch.no_free_sample());
             }
             if clock.should_stop_now(batch.batches) {
                 return Err(batch.timeout(None, &clock));
             }
         }
-        let cost = |t: &Vec<Vec2>| polyline_length(t) + self.smoothness_weight * smoothness(t);
+        let cost = |t: &Vec<Vec2>| polyline_length(t) + self.cfg.smoothness_weight * smoothness(t);
         let best = batch.free.iter().map(|&i| &batch.samples[i]).min_by(|a, b| cost(a).total_cmp(&cost(b)));
         let path = best.cloned().ok_or_else(|| batch.no_free_sample())?;
         Ok(PlanOutcome { path, stats: batch.stats(&clock), tangle_free: None })
@@ -160,25 +175,40 @@ pub struct TmpdDecision {
     pub selection: Selection,
 }
 
-/// The TMPD planner: the thermodynamic sampling schedule, then the topological back-end.
-pub struct TmpdPlanner {
-    /// The trained model.
-    pub model: Arc<dyn Prior>,
-    /// The sampling schedule (TMPD's by default).
-    pub cfg: SamplerConfig,
-    /// The back-end (the paper's by default).
+/// TMPD's settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TmpdConfig {
+    /// The sampling schedule ([`SamplerConfig::tmpd`]: the paper's thermodynamic one, plus our
+    /// retries).
+    pub sampler: SamplerConfig,
+    /// The back-end (the paper's Algorithm 1 and its settings).
     pub backend: BackendConfig,
     /// Ours: retries where every candidate tangles, and collision retries after the first, are
     /// paths that first retrace the tether ([`retrace_prefixes`]). Off = plain retries.
     pub unwind: bool,
+}
+
+impl Default for TmpdConfig {
+    fn default() -> Self {
+        Self { sampler: SamplerConfig::tmpd(), backend: BackendConfig::default(), unwind: true }
+    }
+}
+
+/// The TMPD planner: the thermodynamic sampling schedule, then the topological back-end.
+pub struct TmpdPlanner {
+    /// The trained model.
+    pub model: Arc<dyn Prior>,
+    /// Its settings.
+    pub cfg: TmpdConfig,
     /// What the last successful query saw and chose (for figures).
     pub last: Option<TmpdDecision>,
 }
 
 impl TmpdPlanner {
-    /// TMPD with its sampling schedule and the paper's back-end, plus our unwinding retries.
+    /// TMPD with its default settings (the paper's schedule and back-end, plus our retries).
     pub fn new(model: Arc<dyn Prior>) -> Self {
-        Self { model, cfg: SamplerConfig::tmpd(), backend: BackendConfig::default(), unwind: true, last: None }
+        Self { model, cfg: TmpdConfig::default(), last: None }
     }
 }
 
@@ -188,7 +218,7 @@ impl Planner for TmpdPlanner {
     }
 
     fn settings(&self) -> serde_json::Value {
-        serde_json::json!({"sampler": self.cfg, "backend": self.backend, "unwind": self.unwind})
+        serde_json::to_value(&self.cfg).unwrap_or_default()
     }
 
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
@@ -207,11 +237,12 @@ impl Planner for TmpdPlanner {
         // made of paths that first retrace the tether ([`retrace_prefixes`]): backing up along its
         // own history also lets the robot approach a goal it found no way to from another side.
         let mut batch = Batch::default();
-        batch.draw(&*self.model, &self.cfg, req, &[], rng)?;
+        let (sampler, unwind) = (&self.cfg.sampler, self.cfg.unwind);
+        batch.draw(&*self.model, sampler, req, &[], rng)?;
         let (candidates, selection) = loop {
             let candidates: Vec<Vec<Vec2>> = batch.free.iter().map(|&i| batch.samples[i].clone()).collect();
-            let selection = backend::select(tether, &candidates, &self.backend)?;
-            let spent = batch.retries() >= self.cfg.retries;
+            let selection = backend::select(tether, &candidates, &self.cfg.backend)?;
+            let spent = batch.retries() >= sampler.retries;
             match selection {
                 Some(selection) if selection.tangle_free || spent => break (candidates, selection),
                 None if spent => return Err(batch.no_free_sample()),
@@ -224,8 +255,8 @@ impl Planner for TmpdPlanner {
             }
             let plain = candidates.is_empty() && batch.retries() == 0;
             let prefixes =
-                if self.unwind && !plain { retrace_prefixes(tether, req.scene, req.robot_radius) } else { vec![] };
-            batch.draw(&*self.model, &self.cfg, req, &prefixes, rng)?;
+                if unwind && !plain { retrace_prefixes(tether, req.scene, req.robot_radius) } else { vec![] };
+            batch.draw(&*self.model, sampler, req, &prefixes, rng)?;
         };
         let path = candidates[selection.candidate].clone();
         let tangle_free = Some(selection.tangle_free);

@@ -31,7 +31,10 @@ pub trait Prior: Denoiser + Send + Sync {
     fn normalizer(&self) -> &Normalizer;
 }
 
-/// A sampling schedule; `mpd()` and `tmpd()` give the two of the paper.
+/// A sampling schedule. `samples` to `final_steps` are the method's own: [`SamplerConfig::mpd`]
+/// sets MPD's reference values, [`SamplerConfig::tmpd`] the TMPD paper's. `repair_steps`,
+/// `retries`, `retry_noise_scale` and `retry_guide_fraction` are ours, on in both presets;
+/// `repair_steps = retries = 0` gives the papers' samplers exactly.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SamplerConfig {
@@ -53,15 +56,14 @@ pub struct SamplerConfig {
     /// Ours, not the paper's: fresh batches the planners draw while no sample so far is
     /// collision-free (most failures are samples routed through gaps too narrow for the robot,
     /// between obstacles the model never saw; new noise can route them elsewhere) and, for TMPD,
-    /// while every candidate so far fails the tangle veto. 8 by default: on the hardest queries a hot
-    /// batch has a free sample only one time in three or four, so 3 retries left about a third of
-    /// them unsolved; retries run only where the first batch failed, so they cost the median step
-    /// nothing. 0 = the paper.
+    /// while every candidate so far fails the tangle veto. On the hardest queries most hot batches
+    /// hold no free sample, so a few retries are not enough; retries run only where the first
+    /// batch failed, so a query the first batch solves pays nothing for them. 0 = the paper.
     pub retries: usize,
     /// Ours: the noise multiplier of the retry batches. A retry runs where the first batch found
     /// no free (or no tangle-free) sample, i.e. where the prior's usual routes are blocked; hotter
-    /// noise spreads the samples over more routes (σ_extra 1.8 beat 0.8 in the first Table III,
-    /// with one plain retry).
+    /// noise spreads the samples over more routes (how the default was chosen:
+    /// `docs/results.md`, Table III).
     pub retry_noise_scale: f64,
     /// Ours: retry batches are guided from `max(guide_fraction, retry_guide_fraction) · T` down
     /// (guided early, the network re-routes a sample around an obstacle instead of through it).
@@ -71,7 +73,8 @@ pub struct SamplerConfig {
 }
 
 impl SamplerConfig {
-    /// MPD's schedule (reference README, "Guided sampling").
+    /// MPD's schedule (reference README, "Guided sampling": 50 samples, noise × 0.5, guidance on
+    /// t ≤ 6 with 5 gradient steps, 5 final steps), with our repair and retries.
     pub fn mpd() -> Self {
         Self {
             samples: 50,
@@ -86,7 +89,8 @@ impl SamplerConfig {
             costs: CostConfig::default(),
         }
     }
-    /// TMPD's schedule (σ_extra = 0.8, τ_guide = 0.1, n_guide = 10, N_samples = 70).
+    /// TMPD's schedule (paper Sec. IV-A: σ_extra = 0.8, τ_guide = 0.1, n_guide = 10,
+    /// N_samples = 70; 10 final steps), with our repair and retries.
     pub fn tmpd() -> Self {
         Self {
             samples: 70,
@@ -152,8 +156,11 @@ pub fn sample(
     rng: &mut dyn Rng,
 ) -> Result<Vec<Vec<Vec2>>, DiffusionError> {
     let (b, h) = (cfg.samples, model.horizon());
-    if b == 0 || h < 2 {
-        return Err(DiffusionError::Config("samples must be ≥ 1 and the horizon ≥ 2".into()));
+    if b == 0 {
+        return Err(DiffusionError::invalid("samples", b, "at least one sample"));
+    }
+    if h < 2 {
+        return Err(DiffusionError::invalid("horizon", h, "at least 2 waypoints (start and goal)"));
     }
     let g = norm.normalize(req.goal);
     let start_of = |i: usize| if req.starts.is_empty() { req.start } else { req.starts[i % req.starts.len()] };
@@ -174,8 +181,11 @@ pub fn sample(
         let final_step = k >= t_max;
         let xf: Vec<f32> = x.iter().map(|&v| v as f32).collect();
         let eps = model.predict_noise(&xf, b, t)?;
-        if eps.len() != x.len() || eps.iter().any(|e| !e.is_finite()) {
-            return Err(DiffusionError::Model("the network returned a wrong-sized or non-finite prediction".into()));
+        if eps.len() != x.len() {
+            return Err(DiffusionError::PredictionShape { expected: x.len(), found: eps.len() });
+        }
+        if eps.iter().any(|e| !e.is_finite()) {
+            return Err(DiffusionError::NonFinitePrediction { step: t });
         }
         let mut mu: Vec<f64> =
             x.iter().zip(&eps).map(|(&xt, &e)| schedule.reverse_mean(t, xt, e as f64, final_step)).collect();

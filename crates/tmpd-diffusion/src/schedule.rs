@@ -1,6 +1,7 @@
 //! The DDPM noise schedule: MPD's "exponential" β schedule with T = 25 and the quantities of
 //! ε-prediction sampling (posterior mean coefficients, fixed-small posterior variance).
 
+use crate::DiffusionError;
 use serde::{Deserialize, Serialize};
 
 /// Largest β. The formula gives β_{T−1} = 1 exactly (so ᾱ_{T−1} = 0 and 1/√ᾱ is infinite); the
@@ -23,6 +24,27 @@ pub struct ScheduleConfig {
 impl Default for ScheduleConfig {
     fn default() -> Self {
         Self { steps: 25, beta_start: 1e-4, ratio: 1e4 }
+    }
+}
+
+/// The most diffusion steps a configuration may ask for (MPD uses 25; the error message spells it
+/// out): a bound on what a corrupt `model.json` can make the sampler do.
+const MAX_STEPS: usize = 10_000;
+
+impl ScheduleConfig {
+    /// Checks that every β is a probability: 1 to 10 000 steps, `beta_start` in (0, 1)
+    /// and a positive, finite `ratio`.
+    pub fn validate(&self) -> Result<(), DiffusionError> {
+        if self.steps == 0 || self.steps > MAX_STEPS {
+            return Err(DiffusionError::invalid("steps", self.steps, "1 to 10000 diffusion steps"));
+        }
+        if !(self.beta_start > 0.0 && self.beta_start < 1.0) {
+            return Err(DiffusionError::invalid("beta_start", self.beta_start, "in (0, 1)"));
+        }
+        if !(self.ratio.is_finite() && self.ratio > 0.0) {
+            return Err(DiffusionError::invalid("ratio", self.ratio, "positive and finite"));
+        }
+        Ok(())
     }
 }
 
@@ -142,5 +164,18 @@ mod tests {
         assert_eq!(s.posterior_variance(0), 0.0);
         let (m0, mt) = s.posterior_mean_coefficients(0);
         assert!((m0 - 1.0).abs() < 1e-9 && mt == 0.0);
+    }
+
+    #[test]
+    fn a_schedule_without_steps_or_probabilities_is_invalid() {
+        assert!(ScheduleConfig::default().validate().is_ok());
+        let bad = [
+            ("steps", ScheduleConfig { steps: 0, ..ScheduleConfig::default() }),
+            ("beta_start", ScheduleConfig { beta_start: 1.0, ..ScheduleConfig::default() }),
+            ("ratio", ScheduleConfig { ratio: f64::NAN, ..ScheduleConfig::default() }),
+        ];
+        for (field, cfg) in bad {
+            assert!(matches!(cfg.validate(), Err(DiffusionError::InvalidConfig { field: f, .. }) if f == field));
+        }
     }
 }

@@ -4,9 +4,12 @@
 //!
 //! Everything random is derived from the seed and the step (`derive_seed`), so a resumed run draws
 //! the same batches and noise as an uninterrupted one.
+//!
+//! A configuration, data or checkpoint the run cannot use is a [`DiffusionError`] before any step.
 
-use crate::{NoiseSchedule, Normalizer, ScheduleConfig, TemporalUnet, UnetConfig};
-use candle_core::{DType, Device, Result, Tensor, Var};
+use crate::model_file::{read_tensors, tensor_for};
+use crate::{DiffusionError, NoiseSchedule, Normalizer, ScheduleConfig, TemporalUnet, UnetConfig};
+use candle_core::{DType, Device, Tensor, Var};
 use candle_nn::{VarBuilder, VarMap};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -14,6 +17,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use tmpd_geom::derive_seed;
+
+type Result<T, E = DiffusionError> = std::result::Result<T, E>;
 
 /// Training parameters (MPD's where it gives them).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -37,6 +42,32 @@ pub struct TrainConfig {
     pub patience: usize,
     /// Seed of initialisation, split, batches and noise.
     pub seed: u64,
+}
+
+impl TrainConfig {
+    /// Checks the values a run divides by or steps with: a positive batch and validation period,
+    /// a positive finite learning rate and clip, an EMA decay and a validation fraction in [0, 1].
+    pub fn validate(&self) -> Result<()> {
+        let unit = |v: f64| (0.0..=1.0).contains(&v);
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if self.batch == 0 {
+            return Err(DiffusionError::invalid("batch", self.batch, "at least one trajectory per step"));
+        }
+        if self.eval_every == 0 {
+            return Err(DiffusionError::invalid("eval_every", self.eval_every, "at least one step"));
+        }
+        for (field, value) in [("lr", self.lr), ("clip", self.clip)] {
+            if !positive(value) {
+                return Err(DiffusionError::invalid(field, value, "positive and finite"));
+            }
+        }
+        for (field, value) in [("ema", self.ema), ("val_fraction", self.val_fraction)] {
+            if !unit(value) {
+                return Err(DiffusionError::invalid(field, value, "in [0, 1]"));
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Default for TrainConfig {
@@ -96,7 +127,7 @@ pub fn split_by_context(context: &[i64], val_fraction: f64, seed: u64) -> (Vec<u
 
 /// PyTorch's default initialisation, seeded: weights and biases of convolutions and linear layers
 /// ~ U(±1/√fan_in), GroupNorm scale 1 and shift 0.
-pub fn init_weights(map: &VarMap, seed: u64) -> Result<()> {
+pub fn init_weights(map: &VarMap, seed: u64) -> candle_core::Result<()> {
     let data = map.data().lock().map_err(|_| candle_core::Error::Msg("var map poisoned".into()))?;
     let mut names: Vec<&String> = data.keys().collect();
     names.sort();
@@ -159,7 +190,7 @@ pub struct Trainer {
     device: Device,
 }
 
-fn named(map: &VarMap) -> Result<Vec<(String, Var)>> {
+fn named(map: &VarMap) -> candle_core::Result<Vec<(String, Var)>> {
     let data = map.data().lock().map_err(|_| candle_core::Error::Msg("var map poisoned".into()))?;
     let mut v: Vec<(String, Var)> = data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
     v.sort_by(|a, b| a.0.cmp(&b.0));
@@ -167,8 +198,28 @@ fn named(map: &VarMap) -> Result<Vec<(String, Var)>> {
 }
 
 impl Trainer {
-    /// A fresh run.
+    /// A fresh run. The network must be built for the data's horizon, and the data must hold
+    /// finite trajectories that fill `horizon × 2` values each.
     pub fn new(unet: &UnetConfig, cfg: &TrainConfig, data: TrainData) -> Result<Self> {
+        if data.horizon != unet.horizon {
+            return Err(DiffusionError::HorizonMismatch { model: unet.horizon, data: data.horizon });
+        }
+        unet.validate()?;
+        cfg.validate()?;
+        if data.is_empty() {
+            return Err(DiffusionError::EmptyData);
+        }
+        let per = data.horizon * 2;
+        if data.len().checked_mul(per) != Some(data.x.len()) {
+            return Err(DiffusionError::DataShape {
+                values: data.x.len(),
+                trajectories: data.len(),
+                horizon: data.horizon,
+            });
+        }
+        if let Some(trajectory) = data.x.chunks(per).position(|t| t.iter().any(|v| !v.is_finite())) {
+            return Err(DiffusionError::NonFiniteData { trajectory });
+        }
         let device = Device::Cpu;
         let vars = VarMap::new();
         let net = TemporalUnet::new(unet, VarBuilder::from_varmap(&vars, DType::F32, &device))?;
@@ -209,7 +260,7 @@ impl Trainer {
     }
 
     /// The inputs of one loss evaluation: noised batch `x_t` (endpoints inpainted), steps and noise.
-    fn noised(&self, idx: &[usize], rng: &mut ChaCha8Rng) -> Result<(Tensor, Tensor, Tensor)> {
+    fn noised(&self, idx: &[usize], rng: &mut ChaCha8Rng) -> candle_core::Result<(Tensor, Tensor, Tensor)> {
         let (h, n) = (self.data.horizon, idx.len());
         let t_max = self.schedule.len();
         let mut xt = Vec::with_capacity(n * h * 2);
@@ -236,7 +287,8 @@ impl Trainer {
     }
 
     /// Mean squared error of ε̂ on the interior waypoints (the endpoints are inpainted, not predicted).
-    fn loss(&self, net: &TemporalUnet, x: &Tensor, t: &Tensor, eps: &Tensor) -> Result<Tensor> {
+    fn loss(&self, net: &TemporalUnet, x: &Tensor, t: &Tensor, eps: &Tensor) -> candle_core::Result<Tensor> {
+        // `new` checked the horizon against a valid network's, which has at least 2 waypoints.
         let h = self.data.horizon;
         let pred = net.forward(x, t)?;
         let d = (pred - eps)?.narrow(1, 1, h - 2)?;
@@ -277,11 +329,11 @@ impl Trainer {
                     Ok((loss.to_scalar::<f32>()?, len as f32 / n as f32, loss.backward()?))
                 })
             })
-            .collect::<Result<_>>()?;
+            .collect::<candle_core::Result<_>>()?;
         let loss: f32 = parts.iter().map(|(l, w, _)| l * w).sum();
         let vars = named(&self.vars)?;
-        // Clipping, Adam and EMA as plain loops over the values: as candle ops they were ~10 small
-        // tensor ops per parameter tensor (148 of them), ~90 ms of a 450 ms step.
+        // Clipping, Adam and EMA as plain loops over the values: as candle ops they are ~10 small
+        // tensor ops for each of the 148 parameter tensors, a large share of a step.
         let flat = |t: &Tensor| t.flatten_all()?.to_vec1::<f32>();
         let gs: Vec<Option<Vec<f32>>> = vars
             .iter()
@@ -298,7 +350,7 @@ impl Trainer {
                 }
                 Ok(sum)
             })
-            .collect::<Result<_>>()?;
+            .collect::<candle_core::Result<_>>()?;
         let sq: f64 = gs.iter().flatten().flat_map(|g| g.iter()).map(|&x| (x as f64) * (x as f64)).sum();
         let scale = if sq.sqrt() > self.cfg.clip { (self.cfg.clip / sq.sqrt()) as f32 } else { 1.0 };
         self.adam.t += 1;
@@ -361,7 +413,7 @@ impl Trainer {
 
     /// The EMA weights as safetensors bytes (the model file).
     pub fn ema_safetensors(&self) -> Result<Vec<u8>> {
-        tensors_bytes(named(&self.ema)?.into_iter().map(|(n, v)| (n, v.as_tensor().clone())).collect())
+        Ok(tensors_bytes(named(&self.ema)?.into_iter().map(|(n, v)| (n, v.as_tensor().clone())).collect())?)
     }
 
     /// Everything needed to resume: weights, EMA, Adam moments.
@@ -379,25 +431,29 @@ impl Trainer {
         for (n, t) in &self.adam.v {
             all.push((format!("adam_v.{n}"), t.clone()));
         }
-        tensors_bytes(all)
+        Ok(tensors_bytes(all)?)
     }
 
-    /// Restores a checkpoint written by [`Trainer::checkpoint_safetensors`] at `step`.
+    /// Restores a checkpoint written by [`Trainer::checkpoint_safetensors`] at `step`. Every
+    /// tensor is checked before any is set, so a bad checkpoint leaves the run as it was.
     pub fn restore(&mut self, bytes: &[u8], state: &TrainState) -> Result<()> {
-        let tensors = candle_core::safetensors::load_buffer(bytes, &self.device)?;
-        let get = |k: &str| {
-            tensors.get(k).cloned().ok_or_else(|| candle_core::Error::Msg(format!("checkpoint lacks tensor {k}")))
+        let tensors = read_tensors(bytes)?;
+        let (vars, ema) = (named(&self.vars)?, named(&self.ema)?);
+        let read = |prefix: &str, vars: &[(String, Var)]| -> Result<Vec<Tensor>> {
+            vars.iter().map(|(n, v)| tensor_for(&tensors, &format!("{prefix}{n}"), v.dims())).collect()
         };
-        for (n, v) in named(&self.vars)? {
-            v.set(&get(&format!("param.{n}"))?)?;
+        let (params, averages) = (read("param.", &vars)?, read("ema.", &ema)?);
+        let mut moments = Vec::new();
+        for (n, v) in &vars {
+            let (m, s) = (format!("adam_m.{n}"), format!("adam_v.{n}"));
+            moments.push((n.clone(), tensor_for(&tensors, &m, v.dims())?, tensor_for(&tensors, &s, v.dims())?));
         }
-        for (n, v) in named(&self.ema)? {
-            v.set(&get(&format!("ema.{n}"))?)?;
+        for ((_, v), t) in vars.iter().zip(&params).chain(ema.iter().zip(&averages)) {
+            v.set(t)?;
         }
-        let names: Vec<String> = self.adam.m.keys().cloned().collect();
-        for n in names {
-            self.adam.m.insert(n.clone(), get(&format!("adam_m.{n}"))?);
-            self.adam.v.insert(n.clone(), get(&format!("adam_v.{n}"))?);
+        for (n, m, s) in moments {
+            self.adam.m.insert(n.clone(), m);
+            self.adam.v.insert(n, s);
         }
         self.adam.t = state.step;
         self.step = state.step;
@@ -407,12 +463,14 @@ impl Trainer {
     }
 
     /// Starts from a trained model's weights (`model.safetensors`) instead of the seeded
-    /// initialisation: fine-tuning on new data. Both the weights and their EMA take them.
+    /// initialisation: fine-tuning on new data. Both the weights and their EMA take them; every
+    /// tensor is checked before any is set.
     pub fn init_from(&mut self, weights: &[u8]) -> Result<()> {
-        let tensors = candle_core::safetensors::load_buffer(weights, &self.device)?;
+        let tensors = read_tensors(weights)?;
+        let vars = named(&self.vars)?;
+        let values: Vec<Tensor> = vars.iter().map(|(n, v)| tensor_for(&tensors, n, v.dims())).collect::<Result<_>>()?;
         for map in [&self.vars, &self.ema] {
-            for (n, v) in named(map)? {
-                let t = tensors.get(&n).ok_or_else(|| candle_core::Error::Msg(format!("model lacks tensor {n}")))?;
+            for ((_, v), t) in named(map)?.iter().zip(&values) {
                 v.set(t)?;
             }
         }
@@ -437,7 +495,7 @@ pub struct TrainState {
 }
 
 /// Tensors as safetensors bytes (f32, sorted by name, no metadata: reproducible).
-fn tensors_bytes(mut tensors: Vec<(String, Tensor)>) -> Result<Vec<u8>> {
+fn tensors_bytes(mut tensors: Vec<(String, Tensor)>) -> candle_core::Result<Vec<u8>> {
     tensors.sort_by(|a, b| a.0.cmp(&b.0));
     let bytes: Vec<(String, Vec<usize>, Vec<u8>)> = tensors
         .iter()
@@ -445,7 +503,7 @@ fn tensors_bytes(mut tensors: Vec<(String, Tensor)>) -> Result<Vec<u8>> {
             let v = t.flatten_all()?.to_dtype(DType::F32)?.to_vec1::<f32>()?;
             Ok((n.clone(), t.dims().to_vec(), v.iter().flat_map(|x| x.to_le_bytes()).collect()))
         })
-        .collect::<Result<_>>()?;
+        .collect::<candle_core::Result<_>>()?;
     let views = bytes
         .iter()
         .map(|(n, shape, b)| {

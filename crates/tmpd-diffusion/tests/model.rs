@@ -4,7 +4,7 @@
 
 use candle_core::{DType, Device, Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
-use tmpd_diffusion::{TemporalUnet, UnetConfig};
+use tmpd_diffusion::{DiffusionError, TemporalUnet, UnetConfig};
 
 #[test]
 fn shapes_and_parameter_count() {
@@ -61,4 +61,15 @@ fn the_inference_network_equals_the_candle_network() {
         assert!(scale > 0.1 && diff <= 1e-4 * scale, "B = {b}, t = {t}: max diff {diff} at scale {scale}");
     }
     assert!(fast.forward(&[0.0; 10], 1, 0).is_err(), "a wrong-sized input is an error");
+}
+
+#[test]
+fn an_unbuildable_network_config_is_an_error_not_a_panic() {
+    let bad = UnetConfig { dim_mults: vec![], ..UnetConfig::default() };
+    assert!(matches!(bad.validate(), Err(DiffusionError::InvalidConfig { field: "dim_mults", .. })));
+    let vb = VarBuilder::from_varmap(&VarMap::new(), DType::F32, &Device::Cpu);
+    assert!(TemporalUnet::new(&bad, vb).is_err());
+    assert!(UnetConfig::default().validate().is_ok());
+    let odd = UnetConfig { kernel_size: 4, ..UnetConfig::default() };
+    assert!(matches!(odd.validate(), Err(DiffusionError::InvalidConfig { field: "kernel_size", .. })));
 }

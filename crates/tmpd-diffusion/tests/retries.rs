@@ -7,60 +7,16 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 use std::sync::Arc;
-use tmpd_diffusion::{
-    Denoiser, DiffusionError, MpdPlanner, NoiseSchedule, Normalizer, Prior, TmpdPlanner, retrace_prefixes,
-};
+use tmpd_diffusion::{MpdPlanner, ScriptedPrior, TmpdPlanner, retrace_prefixes};
 use tmpd_geom::{Bounds, Obstacle, Scene, Vec2, polyline_length};
 use tmpd_plan::{PlanError, PlanRequest, Planner, StopCondition};
 use tmpd_topo::{DEFAULT_THRESHOLD, FreeSpace, TetherState};
 
-/// Predicts the ε that makes x̂₀ the straight line from the sample's first waypoint to its last
-/// (both inpainted, so: from its start to the goal).
-struct StraightPrior {
-    schedule: NoiseSchedule,
-    normalizer: Normalizer,
-}
-
-impl StraightPrior {
-    fn new() -> Arc<Self> {
-        Arc::new(Self {
-            schedule: NoiseSchedule::exponential(&Default::default()),
-            normalizer: Normalizer { min: [-1.0, -1.0], max: [1.0, 1.0] },
-        })
-    }
-}
-
 const H: usize = 16;
 
-impl Denoiser for StraightPrior {
-    fn horizon(&self) -> usize {
-        H
-    }
-
-    fn predict_noise(&self, x: &[f32], batch: usize, t: usize) -> Result<Vec<f32>, DiffusionError> {
-        let (a, b) = self.schedule.forward_coefficients(t);
-        let mut eps = vec![0.0; x.len()];
-        for i in 0..batch {
-            let tr = &x[i * H * 2..(i + 1) * H * 2];
-            for j in 0..H {
-                for d in 0..2 {
-                    let line = tr[d] as f64 + (tr[(H - 1) * 2 + d] - tr[d]) as f64 * j as f64 / (H - 1) as f64;
-                    eps[i * H * 2 + j * 2 + d] = ((tr[j * 2 + d] as f64 - a * line) / b) as f32;
-                }
-            }
-        }
-        Ok(eps)
-    }
-}
-
-impl Prior for StraightPrior {
-    fn schedule(&self) -> &NoiseSchedule {
-        &self.schedule
-    }
-
-    fn normalizer(&self) -> &Normalizer {
-        &self.normalizer
-    }
+/// The scripted prior of straight lines: its samples run straight from their start to the goal.
+fn straight() -> Arc<ScriptedPrior> {
+    Arc::new(ScriptedPrior::straight(H))
 }
 
 fn scene(obstacles: Vec<Obstacle>) -> Scene {
@@ -75,7 +31,7 @@ fn request<'a>(scene: &'a Scene, start: Vec2, goal: Vec2, tether: Option<&'a Tet
 fn the_scripted_prior_samples_straight_lines() {
     let s = scene(vec![]);
     let (a, b) = (Vec2::new(-0.5, -0.5), Vec2::new(0.6, 0.3));
-    let mut mpd = MpdPlanner::new(StraightPrior::new());
+    let mut mpd = MpdPlanner::new(straight());
     let out = mpd.plan(&request(&s, a, b, None), &StopCondition::default(), &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
     assert_eq!((out.stats.batches, out.stats.retries), (Some(1), Some(0)), "a free first batch needs no retry");
     for (j, p) in out.path.iter().enumerate() {
@@ -95,15 +51,15 @@ fn a_goal_no_sample_reaches_spends_every_retry_then_fails() {
     ];
     let s = scene(room);
     let req = request(&s, Vec2::new(-0.6, -0.6), Vec2::new(0.5, 0.5), None);
-    let mut mpd = MpdPlanner::new(StraightPrior::new());
-    mpd.cfg.retries = 2;
+    let mut mpd = MpdPlanner::new(straight());
+    mpd.cfg.sampler.retries = 2;
     let err = mpd.plan(&req, &StopCondition::default(), &mut ChaCha8Rng::seed_from_u64(0)).unwrap_err();
-    let n = mpd.cfg.samples * 3;
+    let n = mpd.cfg.sampler.samples * 3;
     assert!(matches!(err, PlanError::NoFreeSample { batches: 3, samples } if samples == n), "{err}");
-    let mut tmpd = TmpdPlanner::new(StraightPrior::new());
-    tmpd.cfg.retries = 2;
+    let mut tmpd = TmpdPlanner::new(straight());
+    tmpd.cfg.sampler.retries = 2;
     let err = tmpd.plan(&req, &StopCondition::default(), &mut ChaCha8Rng::seed_from_u64(0)).unwrap_err();
-    let n = tmpd.cfg.samples * 3;
+    let n = tmpd.cfg.sampler.samples * 3;
     assert!(matches!(err, PlanError::NoFreeSample { batches: 3, samples } if samples == n), "{err}");
 }
 
@@ -124,7 +80,7 @@ fn when_every_candidate_tangles_tmpd_unwinds_by_retracing_its_history() {
     let req = request(&s, robot, goal, Some(&tether));
     let stop = StopCondition::default();
 
-    let mut tmpd = TmpdPlanner::new(StraightPrior::new());
+    let mut tmpd = TmpdPlanner::new(straight());
     let out = tmpd.plan(&req, &stop, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
     let decision = tmpd.last.as_ref().unwrap();
     assert_eq!((out.stats.retries, out.stats.retraced), (Some(1), Some(1)), "one unwinding retry suffices");
@@ -138,14 +94,14 @@ fn when_every_candidate_tangles_tmpd_unwinds_by_retracing_its_history() {
 
     // Without unwinding, every retry draws the same tangling line: the retries are spent and the
     // back-end's fallback (the least wound candidate) is returned, flagged as not tangle-free.
-    let mut plain = TmpdPlanner::new(StraightPrior::new());
-    plain.unwind = false;
+    let mut plain = TmpdPlanner::new(straight());
+    plain.cfg.unwind = false;
     let out = plain.plan(&req, &stop, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
     let decision = plain.last.as_ref().unwrap();
-    assert_eq!((out.stats.retries, out.stats.retraced), (Some(plain.cfg.retries), Some(0)));
+    assert_eq!((out.stats.retries, out.stats.retraced), (Some(plain.cfg.sampler.retries), Some(0)));
     assert_eq!(out.tangle_free, Some(false), "the fallback is flagged");
     assert!(!decision.selection.tangle_free && decision.selection.max_abs_winding > DEFAULT_THRESHOLD);
-    assert_eq!(decision.samples.len(), plain.cfg.samples * (1 + plain.cfg.retries));
+    assert_eq!(decision.samples.len(), plain.cfg.sampler.samples * (1 + plain.cfg.sampler.retries));
 }
 
 #[test]

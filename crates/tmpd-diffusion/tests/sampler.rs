@@ -193,10 +193,27 @@ fn bad_predictions_and_configs_are_errors() {
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     assert!(matches!(
         sample(&Broken, &schedule, &norm, &req, &SamplerConfig::mpd(), &mut rng),
-        Err(DiffusionError::Model(_))
+        Err(DiffusionError::NonFinitePrediction { step: 24 })
     ));
     let none = SamplerConfig { samples: 0, ..SamplerConfig::mpd() };
-    assert!(matches!(sample(&Broken, &schedule, &norm, &req, &none, &mut rng), Err(DiffusionError::Config(_))));
+    assert!(matches!(
+        sample(&Broken, &schedule, &norm, &req, &none, &mut rng),
+        Err(DiffusionError::InvalidConfig { field: "samples", .. })
+    ));
+    struct Short;
+    impl Denoiser for Short {
+        fn horizon(&self) -> usize {
+            8
+        }
+        fn predict_noise(&self, x: &[f32], _: usize, _: usize) -> Result<Vec<f32>, DiffusionError> {
+            Ok(vec![0.0; x.len() - 1])
+        }
+    }
+    let one = SamplerConfig { samples: 1, ..SamplerConfig::mpd() };
+    assert!(matches!(
+        sample(&Short, &schedule, &norm, &req, &one, &mut rng),
+        Err(DiffusionError::PredictionShape { expected: 16, found: 15 })
+    ));
 }
 
 #[test]

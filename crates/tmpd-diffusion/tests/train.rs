@@ -1,12 +1,14 @@
 //! A tiny end-to-end run: train a small network on a few trajectories, save, load, sample;
-//! checkpoints resume to the same weights; bad model files are clear errors.
+//! checkpoints resume to the same weights; bad data, configs, model files and checkpoints are
+//! typed errors, not panics.
 #![allow(clippy::unwrap_used)]
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tmpd_diffusion::train::{TrainConfig, TrainData, Trainer};
 use tmpd_diffusion::{
-    DiffusionModel, ModelConfig, Normalizer, SampleRequest, SamplerConfig, ScheduleConfig, UnetConfig, sample,
+    DiffusionError, DiffusionModel, ModelConfig, Normalizer, SampleRequest, SamplerConfig, ScheduleConfig, UnetConfig,
+    sample,
 };
 use tmpd_geom::{Bounds, Scene, Vec2};
 
@@ -25,7 +27,7 @@ fn tiny() -> (UnetConfig, TrainData) {
             context.push(c);
         }
     }
-    (unet, TrainData { x, horizon: 16, context })
+    (unet, TrainData { x, horizon: 64, context })
 }
 
 fn cfg() -> TrainConfig {
@@ -83,11 +85,140 @@ fn train_save_load_and_sample() {
     );
 
     // Bad files.
-    assert!(DiffusionModel::from_bytes(b"garbage", &json).is_err());
-    assert!(DiffusionModel::from_bytes(&weights, "{").is_err());
+    assert!(matches!(DiffusionModel::from_bytes(b"garbage", &json), Err(DiffusionError::Safetensors(_))));
+    assert!(matches!(DiffusionModel::from_bytes(&weights, "{"), Err(DiffusionError::ModelJson(_))));
     let wrong = serde_json::to_string(&ModelConfig { unet: UnetConfig { base_dim: 16, ..unet }, ..config }).unwrap();
-    let e = DiffusionModel::from_bytes(&weights, &wrong).err().unwrap().to_string();
-    assert!(e.contains("do not match"), "{e}");
+    assert!(matches!(DiffusionModel::from_bytes(&weights, &wrong), Err(DiffusionError::TensorShape { .. })));
+}
+
+/// The tiny network's untrained weights and a `model.json` that fits them.
+fn tiny_model_files() -> (Vec<u8>, ModelConfig) {
+    let (unet, data) = tiny();
+    let weights = Trainer::new(&unet, &cfg(), data).unwrap().ema_safetensors().unwrap();
+    let config = ModelConfig {
+        unet,
+        schedule: ScheduleConfig::default(),
+        normalizer: Normalizer { min: [-1.0, -1.0], max: [1.0, 1.0] },
+        training: serde_json::Value::Null,
+    };
+    (weights, config)
+}
+
+#[test]
+fn a_model_file_missing_a_tensor_names_it() {
+    let (weights, config) = tiny_model_files();
+    let st = safetensors::SafeTensors::deserialize(&weights).unwrap();
+    let kept: Vec<_> = st.tensors().into_iter().filter(|(n, _)| n != "final_conv.1.weight").collect();
+    let cut = safetensors::serialize(kept, None).unwrap();
+    let json = serde_json::to_string(&config).unwrap();
+    assert!(DiffusionModel::from_bytes(&weights, &json).is_ok());
+    match DiffusionModel::from_bytes(&cut, &json) {
+        Err(DiffusionError::MissingTensor { name }) => assert_eq!(name, "final_conv.1.weight"),
+        other => panic!("{:?}", other.err()),
+    }
+}
+
+#[test]
+fn a_model_file_with_a_misshapen_tensor_names_it() {
+    let (weights, config) = tiny_model_files();
+    let json =
+        serde_json::to_string(&ModelConfig { unet: UnetConfig { time_dim: 16, ..config.unet.clone() }, ..config })
+            .unwrap();
+    match DiffusionModel::from_bytes(&weights, &json) {
+        Err(DiffusionError::TensorShape { name, expected, found }) => {
+            assert!(name.starts_with("downs.") || name.starts_with("mid") || name.starts_with("time_mlp"), "{name}");
+            assert_ne!(expected, found);
+        }
+        other => panic!("{:?}", other.err()),
+    }
+}
+
+#[test]
+fn a_model_config_that_cannot_run_is_an_error_not_a_panic() {
+    let (weights, config) = tiny_model_files();
+    let unet = config.unet.clone();
+    let cases = [
+        ("dim_mults", ModelConfig { unet: UnetConfig { dim_mults: vec![], ..unet.clone() }, ..config.clone() }),
+        ("groups", ModelConfig { unet: UnetConfig { groups: 0, ..unet.clone() }, ..config.clone() }),
+        ("horizon", ModelConfig { unet: UnetConfig { horizon: 63, ..unet.clone() }, ..config.clone() }),
+        ("time_dim", ModelConfig { unet: UnetConfig { time_dim: 2, ..unet.clone() }, ..config.clone() }),
+        ("steps", ModelConfig { schedule: ScheduleConfig { steps: 0, ..ScheduleConfig::default() }, ..config.clone() }),
+        ("normalizer", ModelConfig { normalizer: Normalizer { min: [0.0, 0.0], max: [1.0, 0.0] }, ..config.clone() }),
+    ];
+    for (field, bad) in cases {
+        let json = serde_json::to_string(&bad).unwrap();
+        match DiffusionModel::from_bytes(&weights, &json) {
+            Err(DiffusionError::InvalidConfig { field: f, .. }) => assert_eq!(f, field),
+            other => panic!("{field}: {:?}", other.err()),
+        }
+    }
+}
+
+#[test]
+fn trainer_refuses_data_of_another_horizon() {
+    let (unet, mut data) = tiny();
+    data.horizon = 16;
+    data.x.truncate(data.len() * 16 * 2);
+    assert!(matches!(Trainer::new(&unet, &cfg(), data), Err(DiffusionError::HorizonMismatch { model: 64, data: 16 })));
+}
+
+#[test]
+fn a_horizon_below_two_is_an_error_not_a_panic() {
+    // One level, so that no halving limits the horizon: only `h − 2` of the loss would.
+    let unet = UnetConfig { horizon: 1, base_dim: 8, dim_mults: vec![1], ..UnetConfig::default() };
+    let data = TrainData { x: vec![0.0; 8 * 2], horizon: 1, context: (0..8).collect() };
+    assert!(matches!(Trainer::new(&unet, &cfg(), data), Err(DiffusionError::InvalidConfig { field: "horizon", .. })));
+}
+
+#[test]
+fn trainer_refuses_empty_data() {
+    let (unet, _) = tiny();
+    let data = TrainData { x: vec![], horizon: 64, context: vec![] };
+    assert!(matches!(Trainer::new(&unet, &cfg(), data), Err(DiffusionError::EmptyData)));
+}
+
+#[test]
+fn trainer_refuses_non_finite_data() {
+    let (unet, mut data) = tiny();
+    data.x[2 * 64 * 2 + 5] = f32::NAN;
+    assert!(matches!(Trainer::new(&unet, &cfg(), data), Err(DiffusionError::NonFiniteData { trajectory: 2 })));
+}
+
+#[test]
+fn trainer_refuses_data_that_does_not_fill_its_trajectories() {
+    let (unet, mut data) = tiny();
+    data.x.pop();
+    assert!(matches!(
+        Trainer::new(&unet, &cfg(), data),
+        Err(DiffusionError::DataShape { values: 4095, trajectories: 32, horizon: 64 })
+    ));
+}
+
+#[test]
+fn a_zero_batch_is_an_error_not_a_panic() {
+    let (unet, data) = tiny();
+    let zero = TrainConfig { batch: 0, ..cfg() };
+    assert!(matches!(Trainer::new(&unet, &zero, data), Err(DiffusionError::InvalidConfig { field: "batch", .. })));
+}
+
+#[test]
+fn a_bad_checkpoint_is_an_error_and_leaves_the_run_as_it_was() {
+    let (unet, data) = tiny();
+    let mut tr = Trainer::new(&unet, &cfg(), data).unwrap();
+    tr.train_step().unwrap();
+    let (before, state) = (tr.ema_safetensors().unwrap(), tr.state());
+    let ckpt = tr.checkpoint_safetensors().unwrap();
+    assert!(matches!(tr.restore(b"nonsense", &state), Err(DiffusionError::Safetensors(_))));
+    // The model file has the weights but not the optimiser's moments.
+    let st = safetensors::SafeTensors::deserialize(&ckpt).unwrap();
+    let kept: Vec<_> = st.tensors().into_iter().filter(|(n, _)| !n.starts_with("adam_v.")).collect();
+    let cut = safetensors::serialize(kept, None).unwrap();
+    match tr.restore(&cut, &state) {
+        Err(DiffusionError::MissingTensor { name }) => assert!(name.starts_with("adam_v."), "{name}"),
+        other => panic!("{other:?}"),
+    }
+    assert!(matches!(tr.init_from(&ckpt), Err(DiffusionError::MissingTensor { .. })), "a checkpoint is no model");
+    assert!(tr.ema_safetensors().unwrap() == before, "nothing was set");
 }
 
 #[test]

@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use safetensors::tensor::{Dtype, TensorView};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
-use tmpd_geom::{Scene, Vec2, derive_seed};
+use tmpd_geom::{Components, Lattice, Scene, Vec2, derive_seed};
 
 /// Parameters of dataset generation; the defaults are MPD's.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -72,100 +72,144 @@ pub struct ContextData {
     pub rejections: Rejections,
 }
 
-/// Generates context `index` of a run seeded with `seed`; it depends on nothing else, so contexts
-/// can run in any order, on any number of threads, and be resumed.
-pub fn generate_context(scene: &Scene, cfg: &DataConfig, seed: u64, index: usize) -> ContextData {
-    let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(seed, index as u64));
-    let r = cfg.expert.robot_radius;
-    let (lo, hi) = (scene.bounds.min, scene.bounds.max);
-    let mut rejections = Rejections::default();
-    let components = Components::new(scene, r);
-    loop {
-        let mut sample = || loop {
-            let p = Vec2::new(rng.random_range(lo.x..=hi.x), rng.random_range(lo.y..=hi.y));
-            if scene.point_is_free(p, r) {
-                break p;
-            }
-        };
-        let start = sample();
-        let goal = sample();
-        if start.dist(goal) <= cfg.min_start_goal_distance || !components.connected(start, goal) {
-            continue;
-        }
-        let mut trajectories = Vec::with_capacity(cfg.per_context);
-        for _ in 0..cfg.attempts_per_pair {
-            match expert_trajectory(scene, start, goal, &cfg.expert, &mut rng) {
-                Ok(t) => trajectories.push(t),
-                Err(ExpertReject::NoRrtPath) => rejections.no_rrt_path += 1,
-                Err(ExpertReject::Collision) => rejections.collision += 1,
-            }
-            if trajectories.len() == cfg.per_context {
-                return ContextData { index, start, goal, trajectories, rejections };
-            }
-        }
-        rejections.replaced_pairs += 1;
-    }
+/// The contexts of one dataset run: start/goal pairs are drawn within one connected component of
+/// the robot's free space (at a 0.05 clearance dense2d splits into several pockets, and a pair in
+/// two of them would cost `attempts_per_pair` failed RRT runs), on a grid built once per run.
+pub struct ContextGenerator<'a> {
+    scene: &'a Scene,
+    cfg: &'a DataConfig,
+    components: Components,
 }
 
-/// Connected components of the free space on a grid: a start/goal pair in two different pockets
-/// would cost `attempts_per_pair` failed RRT runs (at a 0.05 clearance dense2d splits into several
-/// pockets). Only a filter: the expert still checks every trajectory exactly.
-struct Components {
-    n: usize,
-    lo: Vec2,
-    cell: Vec2,
-    /// Component label of each cell; 0 = blocked.
-    label: Vec<u32>,
-}
-
-impl Components {
+impl<'a> ContextGenerator<'a> {
+    /// Cells per side of the free-space grid (a filter only: the expert checks every trajectory
+    /// exactly).
     const CELLS: usize = 200;
+    /// Draws of a point before the search for one start/goal pair gives up.
+    pub const MAX_DRAWS: usize = 1_000_000;
+    /// Start/goal pairs given up on (see [`DataConfig::attempts_per_pair`]) before a context fails.
+    pub const MAX_REPLACED_PAIRS: usize = 20;
 
-    fn new(scene: &Scene, r: f64) -> Self {
-        let n = Self::CELLS;
-        let (lo, hi) = (scene.bounds.min, scene.bounds.max);
-        let cell = Vec2::new((hi.x - lo.x) / n as f64, (hi.y - lo.y) / n as f64);
-        let centre = |i: usize, j: usize| Vec2::new(lo.x + (i as f64 + 0.5) * cell.x, lo.y + (j as f64 + 0.5) * cell.y);
-        let free: Vec<bool> = (0..n * n).map(|k| scene.point_is_free(centre(k % n, k / n), r)).collect();
-        let mut label = vec![0u32; n * n];
-        let mut next = 0;
-        for seed in 0..n * n {
-            if !free[seed] || label[seed] != 0 {
-                continue;
-            }
-            next += 1;
-            let mut stack = vec![seed];
-            label[seed] = next;
-            while let Some(k) = stack.pop() {
-                let (i, j) = (k % n, k / n);
-                let neighbours =
-                    [(i > 0, k.wrapping_sub(1)), (i + 1 < n, k + 1), (j > 0, k.wrapping_sub(n)), (j + 1 < n, k + n)];
-                for (ok, m) in neighbours {
-                    if ok && free[m] && label[m] == 0 {
-                        label[m] = next;
-                        stack.push(m);
-                    }
+    /// The generator of `cfg`'s contexts on `scene`; [`DatasetError::NoFreeSpace`] when the robot
+    /// radius leaves no room on the scene.
+    pub fn new(scene: &'a Scene, cfg: &'a DataConfig) -> Result<Self, DatasetError> {
+        let no_room = || DatasetError::NoFreeSpace { robot_radius: cfg.expert.robot_radius };
+        let lattice = Lattice::cell_centres(&scene.bounds, Self::CELLS).ok_or_else(no_room)?;
+        let components = Components::new(scene, cfg.expert.robot_radius, lattice);
+        if components.is_empty() {
+            return Err(no_room());
+        }
+        Ok(Self { scene, cfg, components })
+    }
+
+    /// Generates context `index` of a run seeded with `seed`; it depends on nothing else, so
+    /// contexts can run in any order, on any number of threads, and be resumed.
+    pub fn generate(&self, seed: u64, index: usize) -> Result<ContextData, DatasetError> {
+        let (scene, cfg) = (self.scene, self.cfg);
+        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(seed, index as u64));
+        let mut rejections = Rejections::default();
+        loop {
+            let (start, goal) = self.pair(&mut rng).ok_or(DatasetError::NoStartGoalPair {
+                context: index,
+                min_distance: cfg.min_start_goal_distance,
+                draws: Self::MAX_DRAWS,
+            })?;
+            let mut trajectories = Vec::with_capacity(cfg.per_context);
+            for _ in 0..cfg.attempts_per_pair {
+                match expert_trajectory(scene, start, goal, &cfg.expert, &mut rng) {
+                    Ok(t) => trajectories.push(t),
+                    Err(ExpertReject::NoRrtPath) => rejections.no_rrt_path += 1,
+                    Err(ExpertReject::Collision) => rejections.collision += 1,
+                }
+                if trajectories.len() == cfg.per_context {
+                    return Ok(ContextData { index, start, goal, trajectories, rejections });
                 }
             }
+            rejections.replaced_pairs += 1;
+            if rejections.replaced_pairs >= Self::MAX_REPLACED_PAIRS {
+                return Err(DatasetError::NoExpertTrajectories {
+                    context: index,
+                    pairs: rejections.replaced_pairs,
+                    per_context: cfg.per_context,
+                    attempts_per_pair: cfg.attempts_per_pair,
+                });
+            }
         }
-        Self { n, lo, cell, label }
     }
 
-    fn label_of(&self, p: Vec2) -> u32 {
-        let idx = |v: f64, lo: f64, c: f64| (((v - lo) / c).floor().max(0.0) as usize).min(self.n - 1);
-        self.label[idx(p.y, self.lo.y, self.cell.y) * self.n + idx(p.x, self.lo.x, self.cell.x)]
-    }
-
-    /// Whether `a` and `b` lie in one component (false when either's cell is blocked).
-    fn connected(&self, a: Vec2, b: Vec2) -> bool {
-        let la = self.label_of(a);
-        la != 0 && la == self.label_of(b)
+    /// A start/goal pair, both free, farther apart than `min_start_goal_distance`, in one
+    /// component; `None` after [`Self::MAX_DRAWS`] point draws.
+    fn pair(&self, rng: &mut ChaCha8Rng) -> Option<(Vec2, Vec2)> {
+        let (scene, r) = (self.scene, self.cfg.expert.robot_radius);
+        let (lo, hi) = (scene.bounds.min, scene.bounds.max);
+        let mut draws = 0;
+        let mut sample = |rng: &mut ChaCha8Rng| {
+            while draws < Self::MAX_DRAWS {
+                draws += 1;
+                let p = Vec2::new(rng.random_range(lo.x..=hi.x), rng.random_range(lo.y..=hi.y));
+                if scene.point_is_free(p, r) {
+                    return Some(p);
+                }
+            }
+            None
+        };
+        loop {
+            let start = sample(rng)?;
+            let goal = sample(rng)?;
+            // The nearest cell's component, not the exact `Components::component`: the datasets
+            // made so far were drawn with this filter, and the exact one would draw other pairs.
+            let component = self.components.nearest(start);
+            if start.dist(goal) > self.cfg.min_start_goal_distance
+                && component.is_some()
+                && component == self.components.nearest(goal)
+            {
+                return Some((start, goal));
+            }
+        }
     }
 }
 
-/// Errors reading a dataset file.
+/// Generates context `index` of a run seeded with `seed` (see [`ContextGenerator::generate`];
+/// a run of many contexts builds the generator once instead).
+pub fn generate_context(scene: &Scene, cfg: &DataConfig, seed: u64, index: usize) -> Result<ContextData, DatasetError> {
+    ContextGenerator::new(scene, cfg)?.generate(seed, index)
+}
+
+/// Errors generating a dataset or reading a dataset file.
 #[derive(Debug, thiserror::Error)]
 pub enum DatasetError {
+    /// No point of the scene keeps the robot radius clear of the obstacles and bounds.
+    #[error("a robot of radius {robot_radius} has no free space on this map")]
+    NoFreeSpace {
+        /// The robot radius.
+        robot_radius: f64,
+    },
+    /// No start/goal pair farther apart than `min_distance` in one free region was drawn.
+    #[error(
+        "context {context}: no start/goal pair more than {min_distance} apart in one free region after {draws} point draws"
+    )]
+    NoStartGoalPair {
+        /// The context.
+        context: usize,
+        /// The required distance between start and goal.
+        min_distance: f64,
+        /// Points drawn.
+        draws: usize,
+    },
+    /// Every start/goal pair tried gave fewer than `per_context` expert trajectories.
+    #[error(
+        "context {context}: {pairs} start/goal pairs each gave fewer than {per_context} expert trajectories in {attempts_per_pair} attempts"
+    )]
+    NoExpertTrajectories {
+        /// The context.
+        context: usize,
+        /// Pairs given up on.
+        pairs: usize,
+        /// Trajectories a context needs.
+        per_context: usize,
+        /// Expert attempts per pair.
+        attempts_per_pair: usize,
+    },
     /// Not a safetensors file.
     #[error("not a valid safetensors file: {0}")]
     Format(String),
@@ -301,30 +345,5 @@ impl Dataset {
             goal: pairs(goal.data()),
             context: ctx.data().chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect(),
         })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use tmpd_geom::{Bounds, Obstacle};
-
-    #[test]
-    fn components_separate_the_pockets_of_a_wall() {
-        // A wall across the middle, its gap too narrow for a robot of radius 0.05 but not 0.02.
-        let scene = Scene {
-            bounds: Bounds { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0) },
-            obstacles: vec![
-                Obstacle::rect(Vec2::new(-0.53, 0.0), Vec2::new(0.5, 0.05)),
-                Obstacle::rect(Vec2::new(0.53, 0.0), Vec2::new(0.5, 0.05)),
-            ],
-            name: None,
-            source: None,
-        };
-        let (below, above) = (Vec2::new(0.3, -0.6), Vec2::new(-0.3, 0.6));
-        assert!(!Components::new(&scene, 0.05).connected(below, above));
-        assert!(Components::new(&scene, 0.02).connected(below, above));
-        assert!(Components::new(&scene, 0.05).connected(below, Vec2::new(-0.8, -0.9)));
-        assert!(!Components::new(&scene, 0.05).connected(below, Vec2::new(0.0, 0.0)), "a blocked cell");
     }
 }

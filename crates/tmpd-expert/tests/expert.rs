@@ -14,7 +14,6 @@ fn expert_trajectories_are_smooth_and_collision_free() {
     let cfg = ExpertConfig { robot_radius: 0.03, ..ExpertConfig::default() };
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let (mut ok, mut tried) = (0, 0);
-    let t0 = std::time::Instant::now();
     while tried < 40 {
         let s = Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
         let g = Vec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
@@ -27,14 +26,19 @@ fn expert_trajectories_are_smooth_and_collision_free() {
             assert_eq!(t.len(), 64);
             assert!(t[0].dist(s) < 1e-3 && t[63].dist(g) < 1e-3, "{:?} {:?}", t[0], t[63]);
             assert!(t.windows(2).all(|w| scene.segment_is_free(w[0], w[1], cfg.robot_radius)));
-            let acc: f64 = t.windows(3).map(|w| (w[2] - w[1] * 2.0 + w[0]).norm()).sum();
-            let len: f64 = tmpd_geom::polyline_length(&t);
-            eprintln!(
-                "len {len:.3} sum|Δ²| {acc:.4} max step {:.4}",
-                t.windows(2).map(|w| w[0].dist(w[1])).fold(0.0, f64::max)
-            );
+            // Bounds the current pipeline meets with a margin of about 2 (its worst over these
+            // pairs: 0.56 rad and 2400); an RRT polyline resampled to 64 points turns by up to π
+            // at its vertices.
+            let turn = t.windows(3).map(|w| turning_angle(w[1] - w[0], w[2] - w[1])).fold(0.0, f64::max);
+            assert!(turn < 1.0, "turns by {turn} rad between two waypoints");
+            let smoothness = tmpd_geom::smoothness(&t);
+            assert!(smoothness < 5000.0, "smoothness {smoothness}");
         }
     }
-    eprintln!("{ok}/{tried} in {:?}", t0.elapsed());
     assert!(ok * 10 >= tried * 6, "{ok}/{tried}");
+}
+
+/// The angle between two directions, in `[0, π]`.
+fn turning_angle(a: Vec2, b: Vec2) -> f64 {
+    (a.x * b.y - a.y * b.x).atan2(a.x * b.x + a.y * b.y).abs()
 }

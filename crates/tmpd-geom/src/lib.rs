@@ -9,6 +9,7 @@
 //!   lifelong trials ([`sample_trial`]) and collision-free random walks ([`random_walk`]), all
 //!   deterministic for a seed.
 
+mod components;
 mod error;
 mod generate;
 mod json;
@@ -19,6 +20,7 @@ mod trial;
 mod vec2;
 mod walk;
 
+pub use components::{ComponentId, Components, Lattice};
 pub use error::GeomError;
 pub use generate::{SceneGenConfig, random_scene};
 pub use maps::{BASE_MAPS, base_map};

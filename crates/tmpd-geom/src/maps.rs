@@ -1,4 +1,6 @@
-//! The base maps of the paper, embedded at compile time (copies of `shared/reference/maps/`).
+//! The base maps of the paper, embedded at compile time from `maps/*.json`: the `EnvDense2D`,
+//! `EnvSimple2D` and `EnvNarrowPassageDense2D` environments of `torch_robotics` (the library MPD
+//! and TMPD train in), written out as circles and boxes; each file's `source` field says how.
 
 use crate::{GeomError, Scene};
 

@@ -1,6 +1,7 @@
 //! Lifelong trials: an anchor and a sequence of waypoints on a scene (paper Sec. IV).
 
-use crate::{GeomError, Scene, Vec2};
+use crate::error::field_err;
+use crate::{Components, GeomError, Lattice, Scene, Vec2};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -52,12 +53,25 @@ pub struct Trial {
     pub waypoints: Vec<Vec2>,
 }
 
-/// Samples a trial with a seeded RNG (deterministic for a seed).
+/// Samples a trial with a seeded RNG (deterministic for a seed). A robot radius that leaves no
+/// free space, or a lattice spacing that gives no usable lattice, is a [`GeomError::Field`] naming
+/// the setting; a point that rejection sampling cannot place is a [`GeomError::NoSample`].
 pub fn sample_trial(scene: &Scene, cfg: &TrialConfig, seed: u64) -> Result<Trial, GeomError> {
+    let lattice = Lattice::corners(&scene.bounds, cfg.reach_resolution).ok_or_else(|| {
+        field_err(
+            "reach_resolution",
+            format!("must be a positive spacing giving at most {} lattice points", Lattice::MAX_POINTS),
+        )
+    })?;
+    let reach = Components::new(scene, cfg.robot_radius, lattice);
+    let Some(component) = reach.largest() else {
+        return Err(field_err(
+            "robot_radius",
+            format!("a robot of radius {} has no free space on this scene", cfg.robot_radius),
+        ));
+    };
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (lo, hi) = (scene.bounds.min, scene.bounds.max);
-    let reach = Reach::new(scene, cfg.robot_radius, cfg.reach_resolution);
-    let component = reach.largest();
     let mut points: Vec<Vec2> = Vec::with_capacity(cfg.waypoints + 1);
     while points.len() <= cfg.waypoints {
         let mut found = None;
@@ -67,90 +81,14 @@ pub fn sample_trial(scene: &Scene, cfg: &TrialConfig, seed: u64) -> Result<Trial
             if far_from_last
                 && points.iter().all(|q| q.dist(p) >= cfg.min_separation)
                 && scene.point_is_free(p, cfg.robot_radius)
-                && component.is_some()
-                && reach.component(scene, p) == component
+                && reach.component(scene, p) == Some(component)
             {
                 found = Some(p);
                 break;
             }
         }
-        points.push(found.ok_or(GeomError::NoSample { what: "trial waypoint", tries: cfg.tries })?);
+        let what = if points.is_empty() { "trial anchor" } else { "trial waypoint" };
+        points.push(found.ok_or(GeomError::NoSample { what, tries: cfg.tries })?);
     }
     Ok(Trial { anchor: points[0], waypoints: points[1..].to_vec() })
-}
-
-/// Connected components of the robot's free space, approximated from inside: lattice points
-/// joined by collision-free straight moves (exact segment tests) to their 4 neighbours.
-struct Reach {
-    lo: Vec2,
-    res: f64,
-    nx: usize,
-    ny: usize,
-    radius: f64,
-    label: Vec<u32>,
-}
-
-impl Reach {
-    const NONE: u32 = u32::MAX;
-
-    fn new(scene: &Scene, radius: f64, res: f64) -> Self {
-        let lo = scene.bounds.min;
-        let size = scene.bounds.size();
-        let (nx, ny) = ((size.x / res) as usize + 1, (size.y / res) as usize + 1);
-        let at = |i: usize, j: usize| lo + Vec2::new(i as f64 * res, j as f64 * res);
-        let free: Vec<bool> = (0..nx * ny).map(|k| scene.point_is_free(at(k % nx, k / nx), radius)).collect();
-        let mut label = vec![Self::NONE; nx * ny];
-        let mut stack = Vec::new();
-        for seed in 0..nx * ny {
-            if !free[seed] || label[seed] != Self::NONE {
-                continue;
-            }
-            label[seed] = seed as u32;
-            stack.push(seed);
-            while let Some(k) = stack.pop() {
-                let (i, j) = (k % nx, k / nx);
-                let nbrs = [
-                    (i + 1 < nx).then(|| k + 1),
-                    (i > 0).then(|| k - 1),
-                    (j + 1 < ny).then(|| k + nx),
-                    (j > 0).then(|| k - nx),
-                ];
-                for n in nbrs.into_iter().flatten() {
-                    if free[n] && label[n] == Self::NONE && scene.segment_is_free(at(i, j), at(n % nx, n / nx), radius)
-                    {
-                        label[n] = seed as u32;
-                        stack.push(n);
-                    }
-                }
-            }
-        }
-        Self { lo, res, nx, ny, radius, label }
-    }
-
-    /// The label of the component with the most lattice points.
-    fn largest(&self) -> Option<u32> {
-        let mut count = std::collections::HashMap::new();
-        for &l in self.label.iter().filter(|&&l| l != Self::NONE) {
-            *count.entry(l).or_insert(0usize) += 1;
-        }
-        count.into_iter().max_by_key(|&(l, n)| (n, std::cmp::Reverse(l))).map(|(l, _)| l)
-    }
-
-    /// The component of a free point: that of a surrounding lattice point it sees directly.
-    fn component(&self, scene: &Scene, p: Vec2) -> Option<u32> {
-        let (fi, fj) =
-            (((p.x - self.lo.x) / self.res).floor() as isize, ((p.y - self.lo.y) / self.res).floor() as isize);
-        for (di, dj) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-            let (i, j) = (fi + di, fj + dj);
-            if i < 0 || j < 0 || i as usize >= self.nx || j as usize >= self.ny {
-                continue;
-            }
-            let k = j as usize * self.nx + i as usize;
-            let q = self.lo + Vec2::new(i as f64 * self.res, j as f64 * self.res);
-            if self.label[k] != Self::NONE && scene.segment_is_free(p, q, self.radius) {
-                return Some(self.label[k]);
-            }
-        }
-        None
-    }
 }

@@ -1,5 +1,6 @@
 //! Median planning time per lifelong step for the classical planners (issue targets: Topo-A* and
-//! Topo-RRT ≤ 0.2 s), on random benchmark scenes with the paper's trials, one core.
+//! Topo-RRT ≤ 0.2 s), on random benchmark scenes with the paper's trials, one core, each planner at
+//! the benchmark's robot radius (the paper's relaxed 0.02 for Topo-A*).
 //!
 //! `cargo bench -p tmpd-plan --bench lifelong_steps [-- TRIALS]`
 
@@ -7,15 +8,16 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
 use tmpd_geom::{SceneGenConfig, TrialConfig, base_map, derive_seed, random_scene, sample_trial};
-use tmpd_plan::{PlanRequest, Planner, RrtConnect, StopCondition, TopoAstar, TopoRrt};
+use tmpd_diffusion::PlannerKind;
+use tmpd_plan::{PlanRequest, StopCondition};
 use tmpd_topo::{FreeSpace, TetherState};
 
 fn main() {
     let trials: usize = std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(20);
     let base = base_map("dense2d").expect("embedded map");
-    let planners: Vec<Box<dyn Planner>> =
-        vec![Box::new(TopoAstar::default()), Box::new(TopoRrt::default()), Box::new(RrtConnect::default())];
-    for mut planner in planners {
+    for kind in [PlannerKind::TopoAstar, PlannerKind::TopoRrt, PlannerKind::RrtConnect] {
+        let mut planner = kind.build(None, &serde_json::Value::Null).expect("a classical planner");
+        let radius = kind.benchmark_robot_radius();
         let (mut times, mut fails, mut tangled) = (Vec::new(), 0, 0);
         for trial in 0..trials as u64 {
             let scene = random_scene(&base, &SceneGenConfig::default(), trial);
@@ -25,7 +27,7 @@ fn main() {
             let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(7, trial));
             for &goal in &t.waypoints {
                 let req =
-                    PlanRequest { scene: &scene, robot_radius: 0.05, start: tether.end(), goal, tether: Some(&tether) };
+                    PlanRequest { scene: &scene, robot_radius: radius, start: tether.end(), goal, tether: Some(&tether) };
                 match planner.plan(&req, &StopCondition::time(30.0), &mut rng) {
                     Ok(out) => {
                         times.push(out.stats.time_s);

@@ -1,51 +1,134 @@
-//! One conformance suite for every planner, on the same fixed-seed benchmark scenes: valid
-//! requests give collision-free paths from the start to the goal, bad requests give typed errors,
-//! the same seed gives the same path, and the topology-aware planners never tangle.
-#![allow(clippy::unwrap_used)]
+//! One conformance suite for every planner of the registry, on the same fixed-seed benchmark
+//! trials: a found path runs from the start to the goal and is collision-free at the requested
+//! radius (exact segment tests); a planner's tangle verdict equals the taut tether's; the
+//! topology-aware planners never tangle; bad requests give typed errors; stop conditions (time and
+//! iterations) end the call; the same seed gives the same path.
+//!
+//! MPD and TMPD run on a [`ScriptedPrior`]: for a registered start/goal pair it predicts the noise
+//! that makes x̂₀ a known collision-free route, so the samples are that route (plus guidance); for
+//! any other pair, the straight line. No trained model is involved: the suite
+//! checks the planners' contract, not the model's quality.
+#![allow(clippy::unwrap_used, missing_docs)]
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
-use tmpd_geom::{SceneGenConfig, TrialConfig, Vec2, base_map, random_scene, sample_trial};
-use tmpd_plan::{PlanError, PlanRequest, Planner, RrtConnect, StopCondition, TopoAstar, TopoRrt};
+use tmpd_diffusion::{PlannerKind, Prior, ScriptedPrior};
+use tmpd_geom::{Bounds, Obstacle, Scene, SceneGenConfig, TrialConfig, Vec2, base_map, random_scene, sample_trial};
+use tmpd_plan::{PlanError, PlanRequest, Planner, RrtConnect, RrtConnectConfig, StopCondition};
 use tmpd_topo::{FreeSpace, TetherState};
 
-fn planners() -> Vec<(Box<dyn Planner>, f64, bool)> {
-    // (planner, robot radius it guarantees, tangle-aware)
-    vec![
-        (Box::new(RrtConnect::default()), 0.05, false),
-        (Box::new(TopoRrt::default()), 0.05, true),
-        (Box::new(TopoAstar::default()), 0.02, true),
-    ]
+const H: usize = 48;
+
+const RADIUS: f64 = 0.05;
+const SEEDS: std::ops::Range<u64> = 0..3;
+
+/// A collision-free route from `a` to `b` as exactly `H` points: an RRTConnect path, shortcut
+/// with a margin where the margin allows (so that guidance can move it a little), every vertex
+/// kept and the rest of the points spread along its segments, so the polyline through the `H`
+/// points is the route itself.
+fn route(scene: &Scene, a: Vec2, b: Vec2) -> Vec<Vec2> {
+    let mut rrt = RrtConnect { cfg: RrtConnectConfig::default() };
+    let req = PlanRequest { scene, robot_radius: RADIUS, start: a, goal: b, tether: None };
+    let path = rrt.plan(&req, &StopCondition::time(30.0), &mut ChaCha8Rng::seed_from_u64(7)).unwrap().path;
+    let mut corners = vec![path[0]];
+    let mut i = 0;
+    while i + 1 < path.len() {
+        let sight = |r: f64| (i + 1..path.len()).rev().find(|&j| scene.segment_is_free(path[i], path[j], r));
+        let j = sight(RADIUS + 0.02).or_else(|| sight(RADIUS)).unwrap_or(i + 1);
+        corners.push(path[j]);
+        i = j;
+    }
+    assert!(corners.len() <= H, "a route of {} corners", corners.len());
+    let total = tmpd_geom::polyline_length(&corners);
+    let mut out = vec![corners[0]];
+    let spare = H - corners.len();
+    let mut given = 0;
+    for (k, w) in corners.windows(2).enumerate() {
+        // Interior points of this segment, by its share of the length (the last takes the rest).
+        let n =
+            if k + 2 == corners.len() { spare - given } else { ((w[0].dist(w[1]) / total) * spare as f64) as usize };
+        given += n;
+        for m in 1..=n {
+            out.push(w[0].lerp(w[1], m as f64 / (n + 1) as f64));
+        }
+        out.push(w[1]);
+    }
+    out
+}
+
+/// The benchmark trials of the suite, with a route for each step.
+fn trials() -> Vec<(Scene, Vec2, Vec<Vec2>)> {
+    let base = base_map("dense2d").unwrap();
+    SEEDS
+        .map(|seed| {
+            let scene = random_scene(&base, &SceneGenConfig::default(), seed);
+            let trial = sample_trial(&scene, &TrialConfig::default(), seed).unwrap();
+            (scene, trial.anchor, trial.waypoints)
+        })
+        .collect()
+}
+
+fn prior() -> Arc<ScriptedPrior> {
+    let mut prior = ScriptedPrior::straight(H);
+    for (scene, anchor, goals) in trials() {
+        let mut at = anchor;
+        for g in goals {
+            prior = prior.with_route(&route(&scene, at, g));
+            at = g;
+        }
+    }
+    Arc::new(prior)
+}
+
+/// Every planner of the registry, built with its defaults (the diffusion ones on `prior`).
+fn planners(prior: &Arc<ScriptedPrior>) -> Vec<(PlannerKind, Box<dyn Planner + Send>)> {
+    let model: Arc<dyn Prior> = prior.clone();
+    PlannerKind::ALL.iter().map(|&k| (k, k.build(Some(model.clone()), &serde_json::Value::Null).unwrap())).collect()
+}
+
+/// Asserts the contract of one successful call.
+fn check_outcome(k: PlannerKind, req: &PlanRequest, out: &tmpd_plan::PlanOutcome, after: &TetherState) {
+    let p = &out.path;
+    assert_eq!(p.first(), Some(&req.start), "{k}: starts at the start");
+    assert_eq!(p.last(), Some(&req.goal), "{k}: ends at the goal");
+    for (i, w) in p.windows(2).enumerate() {
+        assert!(req.scene.segment_is_free(w[0], w[1], req.robot_radius), "{k}: segment {i} collides");
+    }
+    let verdict = !after.is_tangled(0.95);
+    if let Some(claim) = out.tangle_free {
+        assert_eq!(claim, verdict, "{k}: its tangle verdict is the taut tether's ({})", after.max_abs_winding());
+    }
+    if k.is_tether_aware() {
+        assert!(out.tangle_free.is_some(), "{k}: a tether-aware planner states its verdict");
+    }
+    if matches!(k, PlannerKind::TopoAstar | PlannerKind::TopoRrt) {
+        assert!(verdict, "{k} tangled the tether: {}", after.max_abs_winding());
+    }
 }
 
 #[test]
-fn lifelong_trials_are_collision_free_and_reach_every_goal() {
-    let base = base_map("dense2d").unwrap();
-    for (mut planner, radius, aware) in planners() {
-        for seed in 0..4u64 {
-            let scene = random_scene(&base, &SceneGenConfig::default(), seed);
-            let trial = sample_trial(&scene, &TrialConfig::default(), seed).unwrap();
+fn every_planner_meets_the_contract_on_the_same_lifelong_trials() {
+    let prior = prior();
+    for (k, mut planner) in planners(&prior) {
+        for (t, (scene, anchor, goals)) in trials().into_iter().enumerate() {
             let space = Arc::new(FreeSpace::new(&scene).unwrap());
-            let mut tether = TetherState::new(space, trial.anchor).unwrap();
-            let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            for &goal in &trial.waypoints {
-                let req =
-                    PlanRequest { scene: &scene, robot_radius: 0.05, start: tether.end(), goal, tether: Some(&tether) };
-                let out = planner.plan(&req, &StopCondition::time(30.0), &mut rng).unwrap();
-                let p = &out.path;
-                assert_eq!(p[0], req.start, "{}", planner.name());
-                assert_eq!(*p.last().unwrap(), goal, "{}", planner.name());
-                assert!(p.windows(2).all(|w| scene.segment_is_free(w[0], w[1], radius)), "{} collides", planner.name());
-                tether.extend(p).unwrap();
-                if aware {
-                    assert!(
-                        !tether.is_tangled(0.95),
-                        "{} tangled the tether: {}",
-                        planner.name(),
-                        tether.max_abs_winding()
-                    );
-                }
+            let mut tether = TetherState::new(space, anchor).unwrap();
+            let mut rng = ChaCha8Rng::seed_from_u64(t as u64);
+            for &goal in &goals {
+                let req = PlanRequest {
+                    scene: &scene,
+                    robot_radius: RADIUS,
+                    start: tether.end(),
+                    goal,
+                    tether: Some(&tether),
+                };
+                let out = planner.plan(&req, &StopCondition::time(30.0), &mut rng);
+                let out = out.unwrap_or_else(|e| panic!("{k}, trial {t}: {e}"));
+                let mut after = tether.clone();
+                after.extend(&out.path).unwrap();
+                check_outcome(k, &req, &out, &after);
+                tether = after;
             }
         }
     }
@@ -53,76 +136,95 @@ fn lifelong_trials_are_collision_free_and_reach_every_goal() {
 
 #[test]
 fn the_same_seed_gives_the_same_path() {
-    let scene = random_scene(&base_map("dense2d").unwrap(), &SceneGenConfig::default(), 2);
-    let trial = sample_trial(&scene, &TrialConfig::default(), 2).unwrap();
-    for (mut planner, _, _) in planners() {
-        let req = PlanRequest {
-            scene: &scene,
-            robot_radius: 0.05,
-            start: trial.anchor,
-            goal: trial.waypoints[0],
-            tether: None,
-        };
-        let a = planner.plan(&req, &StopCondition::time(30.0), &mut ChaCha8Rng::seed_from_u64(1)).unwrap().path;
-        let b = planner.plan(&req, &StopCondition::time(30.0), &mut ChaCha8Rng::seed_from_u64(1)).unwrap().path;
-        assert_eq!(a, b, "{}", planner.name());
+    let prior = prior();
+    let (scene, anchor, goals) = trials().remove(1);
+    for (k, mut planner) in planners(&prior) {
+        let req = PlanRequest { scene: &scene, robot_radius: RADIUS, start: anchor, goal: goals[0], tether: None };
+        let mut run =
+            || planner.plan(&req, &StopCondition::time(30.0), &mut ChaCha8Rng::seed_from_u64(1)).unwrap().path;
+        let (a, b) = (run(), run());
+        assert_eq!(a, b, "{k}");
     }
 }
 
 #[test]
 fn bad_requests_are_typed_errors() {
-    let scene = random_scene(&base_map("dense2d").unwrap(), &SceneGenConfig::default(), 0);
+    let prior = prior();
+    let (scene, anchor, goals) = trials().remove(0);
     let inside = scene.obstacles[0].shape.center();
-    let trial = sample_trial(&scene, &TrialConfig::default(), 0).unwrap();
-    for (mut planner, _, _) in planners() {
+    let other = TetherState::new(Arc::new(FreeSpace::new(&scene).unwrap()), goals[0]).unwrap();
+    for (k, mut planner) in planners(&prior) {
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let stop = StopCondition::time(5.0);
-        let bad_start =
-            PlanRequest { scene: &scene, robot_radius: 0.05, start: inside, goal: trial.anchor, tether: None };
-        assert!(
-            matches!(planner.plan(&bad_start, &stop, &mut rng), Err(PlanError::InvalidStart { .. })),
-            "{}",
-            planner.name()
-        );
-        let bad_goal = PlanRequest { goal: Vec2::new(5.0, 0.0), start: trial.anchor, ..bad_start };
-        assert!(
-            matches!(planner.plan(&bad_goal, &stop, &mut rng), Err(PlanError::InvalidGoal { .. })),
-            "{}",
-            planner.name()
-        );
-        let nan = PlanRequest { goal: Vec2::new(f64::NAN, 0.0), ..bad_goal };
-        assert!(
-            matches!(planner.plan(&nan, &stop, &mut rng), Err(PlanError::InvalidGoal { .. })),
-            "{}",
-            planner.name()
-        );
+        let ok = PlanRequest { scene: &scene, robot_radius: RADIUS, start: anchor, goal: goals[0], tether: None };
+        let cases: [(PlanRequest, fn(&PlanError) -> bool); 6] = [
+            (PlanRequest { start: inside, ..ok }, |e| matches!(e, PlanError::InvalidStart { .. })),
+            (PlanRequest { start: Vec2::new(f64::NAN, 0.0), ..ok }, |e| matches!(e, PlanError::InvalidStart { .. })),
+            (PlanRequest { goal: Vec2::new(5.0, 0.0), ..ok }, |e| matches!(e, PlanError::InvalidGoal { .. })),
+            (PlanRequest { goal: Vec2::new(0.0, f64::INFINITY), ..ok }, |e| matches!(e, PlanError::InvalidGoal { .. })),
+            (PlanRequest { robot_radius: f64::NAN, ..ok }, |e| matches!(e, PlanError::InvalidRadius { .. })),
+            (PlanRequest { tether: Some(&other), ..ok }, |e| matches!(e, PlanError::TetherNotAtStart { .. })),
+        ];
+        for (i, (req, expected)) in cases.iter().enumerate() {
+            match planner.plan(req, &stop, &mut rng) {
+                Err(e) => assert!(expected(&e), "{k}, case {i}: {e}"),
+                Ok(_) => panic!("{k}, case {i}: planned a bad request"),
+            }
+        }
     }
+}
+
+/// A goal walled in by four boxes: no planner can reach it.
+fn walled_goal() -> (Scene, Vec2, Vec2) {
+    let g = Vec2::new(0.5, 0.5);
+    let walls = [(0.2, 0.0, 0.02, 0.22), (-0.2, 0.0, 0.02, 0.22), (0.0, 0.2, 0.22, 0.02), (0.0, -0.2, 0.22, 0.02)];
+    let obstacles = walls.iter().map(|&(dx, dy, hx, hy)| Obstacle::rect(g + Vec2::new(dx, dy), Vec2::new(hx, hy)));
+    (Scene::new(Bounds::square(1.0), obstacles.collect()), Vec2::new(-0.5, -0.5), g)
 }
 
 #[test]
 fn an_unreachable_goal_ends_in_a_typed_error() {
-    // A goal walled in by four boxes.
-    let mut scene = random_scene(&base_map("dense2d").unwrap(), &SceneGenConfig::default(), 0);
-    scene.obstacles.clear();
-    let g = Vec2::new(0.5, 0.5);
-    for (dx, dy, hx, hy) in
-        [(0.2, 0.0, 0.02, 0.22), (-0.2, 0.0, 0.02, 0.22), (0.0, 0.2, 0.22, 0.02), (0.0, -0.2, 0.22, 0.02)]
-    {
-        scene.obstacles.push(tmpd_geom::Obstacle::rect(g + Vec2::new(dx, dy), Vec2::new(hx, hy)));
-    }
-    for (mut planner, _, _) in planners() {
-        let req =
-            PlanRequest { scene: &scene, robot_radius: 0.05, start: Vec2::new(-0.5, -0.5), goal: g, tether: None };
+    let prior = prior();
+    let (scene, start, goal) = walled_goal();
+    for (k, mut planner) in planners(&prior) {
+        let req = PlanRequest { scene: &scene, robot_radius: RADIUS, start, goal, tether: None };
         let stop = StopCondition { max_time: Some(std::time::Duration::from_secs(20)), max_iterations: Some(20_000) };
         let e = planner.plan(&req, &stop, &mut ChaCha8Rng::seed_from_u64(0)).unwrap_err();
-        assert!(
-            matches!(
-                e,
-                PlanError::Timeout { .. } | PlanError::SearchExhausted { .. } | PlanError::TreesExhausted { .. }
-            ),
-            "{}: {e}",
-            planner.name()
+        let typed = matches!(
+            e,
+            PlanError::Timeout { .. }
+                | PlanError::SearchExhausted { .. }
+                | PlanError::TreesExhausted { .. }
+                | PlanError::NoFreeSample { .. }
         );
+        assert!(typed, "{k}: {e}");
+    }
+}
+
+#[test]
+fn every_planner_honours_its_iteration_budget_and_its_time_limit() {
+    let prior = prior();
+    let (scene, start, goal) = walled_goal();
+    let req = PlanRequest { scene: &scene, robot_radius: RADIUS, start, goal, tether: None };
+    for (k, mut planner) in planners(&prior) {
+        // An iteration budget: the planner's own unit (samples, expansions, batches).
+        let budget = if k.uses_model() { 2 } else { 500 };
+        let e = planner.plan(&req, &StopCondition::iterations(budget), &mut ChaCha8Rng::seed_from_u64(0)).unwrap_err();
+        match e {
+            PlanError::Timeout { iterations, .. } => assert!(iterations <= budget, "{k}: {iterations} > {budget}"),
+            // Topo-A* may exhaust the walled-off lattice first.
+            PlanError::SearchExhausted { expanded, .. } => assert!(expanded <= budget, "{k}: {expanded}"),
+            e => panic!("{k}: {e}"),
+        }
+        // A time limit that is already over: the planner returns after its first check (search
+        // planners read the clock every 64 iterations, diffusion planners after each batch).
+        let over = StopCondition::time(0.0);
+        match planner.plan(&req, &over, &mut ChaCha8Rng::seed_from_u64(0)).unwrap_err() {
+            PlanError::Timeout { iterations, .. } => {
+                assert!(iterations <= if k.uses_model() { 1 } else { 64 }, "{k}: {iterations}")
+            }
+            e => panic!("{k}: {e}"),
+        }
     }
 }
 
@@ -130,10 +232,7 @@ fn an_unreachable_goal_ends_in_a_typed_error() {
 fn topo_planners_avoid_the_tangle_that_the_shortest_path_makes() {
     // History: a loop 0.8 times around one circle; the goal lies on the far side, so the short way
     // continues the wrap past 1 turn while a tangle-free path must go back around.
-    let scene = tmpd_geom::Scene::new(
-        tmpd_geom::Bounds::square(1.0),
-        vec![tmpd_geom::Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)],
-    );
+    let scene = Scene::new(Bounds::square(1.0), vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)]);
     let space = Arc::new(FreeSpace::new(&scene).unwrap());
     let hist: Vec<Vec2> = (0..=80)
         .map(|i| std::f64::consts::TAU * 0.8 * i as f64 / 80.0)
@@ -141,14 +240,37 @@ fn topo_planners_avoid_the_tangle_that_the_shortest_path_makes() {
         .collect();
     let tether = TetherState::from_path(space, &hist).unwrap();
     let goal = Vec2::new(0.5, 0.05);
-    for (mut planner, _, aware) in planners() {
-        if !aware {
+    for (k, mut planner) in planners(&prior()) {
+        if !k.is_tether_aware() {
             continue;
         }
-        let req = PlanRequest { scene: &scene, robot_radius: 0.05, start: tether.end(), goal, tether: Some(&tether) };
+        let req = PlanRequest { scene: &scene, robot_radius: RADIUS, start: tether.end(), goal, tether: Some(&tether) };
         let out = planner.plan(&req, &StopCondition::time(30.0), &mut ChaCha8Rng::seed_from_u64(3)).unwrap();
         let mut after = tether.clone();
         after.extend(&out.path).unwrap();
-        assert!(after.max_abs_winding() < 0.95, "{}: {}", planner.name(), after.max_abs_winding());
+        check_outcome(k, &req, &out, &after);
+        assert!(after.max_abs_winding() < 0.95, "{k}: {}", after.max_abs_winding());
+    }
+}
+
+#[test]
+fn an_explicit_robot_radius_wins_for_every_planner() {
+    // Regression (issue 15): Topo-A* replaced an explicit radius with the paper's relaxed 0.02 and
+    // returned paths 0.041-0.047 from obstacles at a requested 0.05.
+    let prior = prior();
+    let (scene, anchor, goals) = trials().remove(2);
+    for r in [0.05, 0.07] {
+        for (k, mut planner) in planners(&prior) {
+            if k.uses_model() {
+                continue; // the scripted routes keep 0.05 only
+            }
+            let req = PlanRequest { scene: &scene, robot_radius: r, start: anchor, goal: goals[0], tether: None };
+            let Ok(out) = planner.plan(&req, &StopCondition::time(30.0), &mut ChaCha8Rng::seed_from_u64(0)) else {
+                continue; // a wider robot may find no way: the contract is about found paths
+            };
+            let clearance =
+                out.path.windows(2).map(|w| scene.segment_sdf(w[0], w[1], 0.0).0).fold(f64::INFINITY, f64::min);
+            assert!(clearance >= r - 1e-9, "{k} at radius {r}: clearance {clearance}");
+        }
     }
 }

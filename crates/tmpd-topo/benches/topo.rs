@@ -1,5 +1,6 @@
-//! Topology benchmarks (issue: winding ≤ 10 µs, taut from scratch ≤ 200 µs, incremental append
-//! ≤ 50 µs) on the dense2d map (30 obstacles) with a 5 × 64-point history and a 64-point candidate.
+//! Topology benchmarks: winding vector, taut tether from scratch, incremental append, homotopy key
+//! and triangulation, on the dense2d map (30 obstacles) with a 5 × 64-point history and a 64-point
+//! candidate.
 //!
 //! `cargo bench -p tmpd-topo`
 

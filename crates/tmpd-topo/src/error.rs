@@ -8,6 +8,12 @@ pub enum TopoError {
     /// The path has no points.
     #[error("the path has no points")]
     EmptyPath,
+    /// A point of a path has a NaN or infinite coordinate.
+    #[error("point ({x}, {y}) is not finite", x = point.x, y = point.y)]
+    NonFinitePoint {
+        /// The point.
+        point: Vec2,
+    },
     /// A point is inside an obstacle or outside the bounds.
     #[error("point ({x}, {y}) is {}", where_(*obstacle), x = point.x, y = point.y)]
     PointBlocked {
@@ -30,14 +36,83 @@ pub enum TopoError {
         /// Index of the segment.
         segment: usize,
     },
-    /// The scene could not be triangulated (e.g. non-finite coordinates).
-    #[error("cannot triangulate the scene: {0}")]
-    Triangulation(String),
+    /// The walk of a segment crossed more triangles than the triangulation has: its start was not
+    /// in the triangle it was walked from.
+    #[error("the walk of path segment {segment} did not reach its end (its start is not in the given triangle)")]
+    WalkLost {
+        /// Index of the segment.
+        segment: usize,
+    },
+    /// A [`FreeSpaceConfig`](crate::FreeSpaceConfig) field is NaN, infinite or out of its range.
+    #[error("free-space setting `{field}` = {value} is out of range ({expected})")]
+    InvalidConfig {
+        /// The field's name.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// The range it must lie in.
+        expected: &'static str,
+    },
+    /// The scene bounds are not finite, or `min` is not below `max` in both coordinates.
+    #[error("scene bounds min ({}, {}) / max ({}, {}) do not span a finite area", min.x, min.y, max.x, max.y)]
+    InvalidBounds {
+        /// Lower-left corner.
+        min: Vec2,
+        /// Upper-right corner.
+        max: Vec2,
+    },
+    /// An obstacle's centre or size has a NaN or infinite coordinate.
+    #[error("obstacle {obstacle} has a non-finite centre or size")]
+    NonFiniteObstacle {
+        /// Index of the obstacle.
+        obstacle: usize,
+    },
+    /// An obstacle has a non-positive size, or is too small for its polygon to be convex at `f64`
+    /// precision.
+    #[error("obstacle {obstacle} is degenerate (non-positive size, or too small to polygonise)")]
+    DegenerateObstacle {
+        /// Index of the obstacle.
+        obstacle: usize,
+    },
+    /// A circle would need more polygon vertices than allowed at the configured sagitta.
+    #[error("obstacle {obstacle} needs {vertices} polygon vertices (at most {limit}): it is too large for the sagitta")]
+    PolygonTooFine {
+        /// Index of the obstacle.
+        obstacle: usize,
+        /// Vertices its polygon would need (`usize::MAX` when unbounded).
+        vertices: usize,
+        /// The most allowed.
+        limit: usize,
+    },
+    /// The triangulator cannot represent a polygon vertex: a coordinate's magnitude is too large
+    /// or a nonzero one too small (see `spade`'s `MIN_ALLOWED_VALUE` / `MAX_ALLOWED_VALUE`).
+    #[error("the triangulator refused vertex ({x}, {y}) of {}", ring(*obstacle), x = point.x, y = point.y)]
+    CoordinateOutOfRange {
+        /// The vertex.
+        point: Vec2,
+        /// The obstacle whose polygon it belongs to; `None` for the bounds.
+        obstacle: Option<usize>,
+    },
+    /// The triangulator did not insert an edge of a polygon as a constraint.
+    #[error("the triangulator refused edge {edge} of {}", ring(*obstacle))]
+    ConstraintRefused {
+        /// Index of the edge in its polygon (from vertex `edge` to `edge + 1`).
+        edge: usize,
+        /// The obstacle whose polygon it belongs to; `None` for the bounds.
+        obstacle: Option<usize>,
+    },
 }
 
 fn where_(obstacle: Option<usize>) -> String {
     match obstacle {
         Some(i) => format!("inside obstacle {i}"),
         None => "outside the scene bounds".to_string(),
+    }
+}
+
+fn ring(obstacle: Option<usize>) -> String {
+    match obstacle {
+        Some(i) => format!("the polygon of obstacle {i}"),
+        None => "the bounds".to_string(),
     }
 }

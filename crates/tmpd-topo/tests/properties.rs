@@ -75,7 +75,9 @@ proptest! {
         prop_assert_eq!(*taut.last().unwrap(), *path.last().unwrap());
         // Homotopic: the exact key and the winding vector agree.
         prop_assert_eq!(space.homotopy_key(&taut).unwrap(), tether.homotopy_key());
-        for (a, b) in winding_vector(&taut, space.centers()).iter().zip(tether.winding()) {
+        let taut_winding = winding_vector(&taut, space.centers());
+        prop_assert_eq!(taut_winding.len(), tether.winding().len());
+        for (a, b) in taut_winding.iter().zip(tether.winding()) {
             prop_assert!((a - b).abs() < 1e-9);
         }
         // Collision-free within the chord tolerance, never longer.
@@ -108,6 +110,7 @@ proptest! {
         let scratch = TetherState::from_path(space.clone(), &path).unwrap();
         prop_assert_eq!(inc.homotopy_key(), scratch.homotopy_key());
         prop_assert_eq!(inc.taut(), scratch.taut());
+        prop_assert_eq!(inc.winding().len(), scratch.winding().len());
         for (a, b) in inc.winding().iter().zip(scratch.winding()) {
             prop_assert!((a - b).abs() < 1e-9);
         }
@@ -116,7 +119,10 @@ proptest! {
         let mut via_taut = TetherState::from_path(space.clone(), &TetherState::from_path(space.clone(), head).unwrap().taut()).unwrap();
         via_taut.extend(tail).unwrap();
         prop_assert_eq!(via_taut.homotopy_key(), scratch.homotopy_key());
-        prop_assert!(via_taut.taut().iter().zip(scratch.taut().iter()).all(|(a, b)| a.dist(*b) < 1e-12));
+        let (short, long) = (via_taut.taut(), scratch.taut());
+        prop_assert_eq!(short.len(), long.len(), "{:?} vs {:?}", short, long);
+        prop_assert!(short.iter().zip(&long).all(|(a, b)| a.dist(*b) < 1e-12), "{:?} vs {:?}", short, long);
+        prop_assert!((polyline_length(&short) - polyline_length(&long)).abs() < 1e-12);
         // A segment and its reverse give back the same state.
         let mut there_and_back = scratch.clone();
         let back: Vec<Vec2> = tail.iter().rev().skip(1).chain(head.last()).copied().collect();

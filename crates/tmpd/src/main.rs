@@ -39,9 +39,9 @@ enum Command {
 }
 
 /// candle's own CPU thread pool (used by its element-wise ops, not by our kernels or the GEMMs,
-/// which run on rayon) spin-waits after every op: on 2 cores its spinning only steals cycles from
-/// the GEMM threads (TMPD planning 2.07 → 1.89 s on an idle machine, 4.3 → 2.2 s next to another
-/// job). One candle thread unless the user chose otherwise.
+/// which run on rayon) spin-waits after every op: on few cores its spinning only steals cycles
+/// from the GEMM threads, the more so next to another job. One candle thread unless the user chose
+/// otherwise.
 fn single_candle_thread() {
     if std::env::var_os("CANDLE_NUM_THREADS").is_none() {
         // SAFETY: called first thing in `main`, before any other thread exists.

@@ -5,6 +5,28 @@ mod common;
 
 use common::{SCENE, dir, fails_with, s, tmpd};
 use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// Runs `tmpd` and fails the test, rather than hanging it, when the run takes more than `limit`.
+fn tmpd_within(args: &[&str], limit: Duration) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tmpd"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed() > limit {
+            child.kill().unwrap();
+            child.wait().unwrap();
+            panic!("tmpd {} did not return within {limit:?}", args.join(" "));
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    child.wait_with_output().unwrap()
+}
 
 #[test]
 fn plan_prints_the_contract_json_for_every_planner() {
@@ -162,7 +184,7 @@ fn data_is_deterministic_resumable_and_documented() {
         "config": tmpd_expert::DataConfig { contexts: 3, per_context: 4, ..Default::default() }});
     let scene = tmpd_geom::base_map("dense2d").unwrap();
     let cfg = tmpd_expert::DataConfig { contexts: 3, per_context: 4, ..Default::default() };
-    let ctx1 = tmpd_expert::generate_context(&scene, &cfg, 5, 1);
+    let ctx1 = tmpd_expert::generate_context(&scene, &cfg, 5, 1).unwrap();
     std::fs::write(
         c.with_extension("partial.jsonl"),
         format!("{header}\n{}\n{{\"index\": 2, \"sta", serde_json::to_string(&ctx1).unwrap()),
@@ -187,4 +209,28 @@ fn data_is_deterministic_resumable_and_documented() {
     fails_with(&tmpd(&["data", "--robot-radius", "NaN", "--out", &s(&c)]), "--robot-radius");
     // Corrupt files are clear errors.
     assert!(tmpd_expert::Dataset::from_safetensors(b"not a file").is_err());
+}
+
+#[test]
+fn data_with_a_robot_radius_that_leaves_no_free_space_fails_at_once() {
+    let d = dir("data-radius");
+    let out = d.join("d.safetensors");
+    let args = [
+        "data",
+        "--map",
+        "dense2d",
+        "--contexts",
+        "2",
+        "--per-context",
+        "2",
+        "--seed",
+        "1",
+        "--out",
+        &s(&out),
+        "--robot-radius",
+        "1.5",
+    ];
+    let run = tmpd_within(&args, Duration::from_secs(60));
+    fails_with(&run, "a robot of radius 1.5 has no free space");
+    assert!(!out.exists() && !out.with_extension("partial.jsonl").exists(), "nothing written");
 }

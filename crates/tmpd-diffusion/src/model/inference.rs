@@ -208,9 +208,9 @@ impl InferenceUnet {
     /// ε̂ for `x` (`[batch, H, d]`, row-major) at diffusion step `t`, as `[batch, H, d]`.
     ///
     /// The batch is split into one part per thread, each run through the whole network on its
-    /// thread (the samples are independent: GroupNorm normalises each alone): at B = 70, 23 ms
-    /// against 34 ms with every layer on all threads, whose ~300 small parallel GEMMs per call each
-    /// pay a synchronisation.
+    /// thread (the samples are independent: GroupNorm normalises each alone): with every layer on
+    /// all threads instead, each of the ~300 small parallel GEMMs of a call pays a
+    /// synchronisation.
     pub fn forward(&self, x: &[f32], batch: usize, t: usize) -> Result<Vec<f32>> {
         let (h, d) = (self.cfg.horizon, self.cfg.state_dim);
         if x.len() != batch * h * d {

@@ -9,9 +9,15 @@ mod inference;
 pub use blocks::{Conv1dBlock, ResidualTemporalBlock, Upsample1d, conv, mish, sinusoidal_embedding};
 pub use inference::InferenceUnet;
 
+use crate::DiffusionError;
 use candle_core::{Module, Result, Tensor};
 use candle_nn::{Conv1d, Linear, VarBuilder};
 use serde::{Deserialize, Serialize};
+
+/// The longest horizon a configuration may ask for (its error message spells it out): far above
+/// any trajectory the planners use, and low enough that a corrupt `model.json` cannot make the
+/// sampler allocate without bound.
+const MAX_HORIZON: usize = 1 << 16;
 
 /// Network shape.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -47,6 +53,53 @@ impl Default for UnetConfig {
     }
 }
 
+impl UnetConfig {
+    /// Checks that the network can be built and run: two-dimensional states, one positive
+    /// multiplier per level, GroupNorm groups dividing every level's width, an odd ("same")
+    /// kernel, an even time embedding of two or more frequencies, and a horizon that every level
+    /// but the last can halve.
+    pub fn validate(&self) -> std::result::Result<(), DiffusionError> {
+        if self.state_dim != 2 {
+            return Err(DiffusionError::invalid("state_dim", self.state_dim, "trajectories are of 2-D positions"));
+        }
+        if self.dim_mults.is_empty() || self.dim_mults.contains(&0) {
+            return Err(DiffusionError::invalid("dim_mults", &self.dim_mults, "one positive multiplier per level"));
+        }
+        if self.base_dim == 0 {
+            return Err(DiffusionError::invalid("base_dim", self.base_dim, "at least one channel"));
+        }
+        let widths: Option<Vec<usize>> = self.dim_mults.iter().map(|m| m.checked_mul(self.base_dim)).collect();
+        let divides = |w: &usize| self.groups > 0 && w % self.groups == 0;
+        if !widths.is_some_and(|w| w.iter().all(divides)) || !divides(&self.base_dim) {
+            return Err(DiffusionError::invalid("groups", self.groups, "must divide base_dim and every level's width"));
+        }
+        // Each level but the last halves the trajectory, and the upsampling doubles it again.
+        let halvings = u32::try_from(self.dim_mults.len() - 1).ok().and_then(|n| 1usize.checked_shl(n));
+        if self.horizon < 2 || self.horizon > MAX_HORIZON || halvings.is_none_or(|f| self.horizon % f != 0) {
+            return Err(DiffusionError::invalid(
+                "horizon",
+                self.horizon,
+                "2 (start and goal) to 65536 waypoints, a multiple of 2^(levels − 1)",
+            ));
+        }
+        if self.kernel_size % 2 == 0 {
+            return Err(DiffusionError::invalid(
+                "kernel_size",
+                self.kernel_size,
+                "odd, so that a padded convolution keeps the length",
+            ));
+        }
+        if self.time_dim < 4 || self.time_dim % 2 != 0 {
+            return Err(DiffusionError::invalid(
+                "time_dim",
+                self.time_dim,
+                "even and at least 4 (sines and cosines of ≥ 2 frequencies)",
+            ));
+        }
+        Ok(())
+    }
+}
+
 struct Level {
     res: [ResidualTemporalBlock; 2],
     down: Option<Conv1d>,
@@ -69,8 +122,10 @@ pub struct TemporalUnet {
 }
 
 impl TemporalUnet {
-    /// Builds the network; its variables come from `vb`.
+    /// Builds the network; its variables come from `vb`. A configuration that
+    /// [`UnetConfig::validate`] refuses is an error.
     pub fn new(cfg: &UnetConfig, vb: VarBuilder) -> Result<Self> {
+        cfg.validate().map_err(candle_core::Error::wrap)?;
         let (k, g, e) = (cfg.kernel_size, cfg.groups, cfg.time_dim);
         let mut dims = vec![cfg.state_dim];
         dims.extend(cfg.dim_mults.iter().map(|m| m * cfg.base_dim));

@@ -132,19 +132,35 @@ fn lifelong(c: &Common, default_planners: &str, cfg: LifelongConfig) -> Result<(
         );
     }
     if !c.no_figures {
-        let trial = 0;
-        let fig5 = c.out.join("planners.svg");
-        figures::side_by_side(&records, trial, &fig5).context("figure of the planners")?;
-        println!("figure: {}", fig5.display());
-        if let (Some(model), true) = (&spec.model, spec.planners.contains(&PlannerKind::Tmpd)) {
-            let fig4 = c.out.join("candidates.svg");
-            figures::candidate_pool(&spec.cfg, spec.seed, trial, model, None, &fig4)
-                .context("figure of the candidates")?;
-            println!("figure: {}", fig4.display());
-        }
+        draw_figures(&spec, &records, &c.out);
     }
     println!("results: {}", c.out.join("results.json").display());
     Ok(())
+}
+
+/// Fig. 5 and (with TMPD) Fig. 4 of a lifelong run, each on a trial that has what it shows. A
+/// figure never fails the benchmark, whose results are written by now: one that cannot be drawn
+/// is skipped with a warning.
+fn draw_figures(spec: &RunSpec, records: &[tmpd_bench::TrialRecord], out: &Path) {
+    let fig5 = out.join("planners.svg");
+    let drawn = figures::side_by_side_trial(records)
+        .context("no trial to show")
+        .and_then(|i| figures::side_by_side(records, i, &fig5).map(|()| i));
+    report_figure("the planners", &fig5, drawn);
+    if let (Some(model), true) = (&spec.model, spec.planners.contains(&PlannerKind::Tmpd)) {
+        let fig4 = out.join("candidates.svg");
+        let drawn = figures::candidate_pool_trial(records)
+            .context("TMPD planned no step of any trial")
+            .and_then(|i| figures::candidate_pool(&spec.cfg, spec.seed, i, model, None, &fig4).map(|()| i));
+        report_figure("the candidates", &fig4, drawn);
+    }
+}
+
+fn report_figure(what: &str, path: &Path, drawn: Result<usize>) {
+    match drawn {
+        Ok(i) => println!("figure: {} (trial {i})", path.display()),
+        Err(e) => eprintln!("warning: no figure of {what}: {e:#}"),
+    }
 }
 
 /// The paper's sweeps (Table III).

@@ -4,16 +4,14 @@
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
-use serde_json::{Value, json};
+use serde_json::json;
 use sha2::{Digest, Sha256};
 use std::collections::{BTreeMap, HashMap};
-use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 use std::time::Instant;
-use tmpd_expert::{ContextData, DataConfig, Dataset, Rejections, generate_context};
+use tmpd_expert::{ContextData, ContextGenerator, DataConfig, Dataset, Rejections};
 use tmpd_geom::base_map;
-use tmpd_io::{write_atomic, write_text_atomic};
+use tmpd_io::{Journal, write_bytes_atomic, write_text_atomic};
 
 /// Arguments of `tmpd data`.
 #[derive(clap::Args)]
@@ -50,27 +48,6 @@ fn journal_path(out: &Path) -> PathBuf {
     out.with_extension("partial.jsonl")
 }
 
-fn read_journal(path: &Path, header: &Value) -> Result<BTreeMap<usize, ContextData>> {
-    let mut done = BTreeMap::new();
-    let Ok(file) = std::fs::File::open(path) else { return Ok(done) };
-    let mut lines = std::io::BufReader::new(file).lines();
-    match lines.next() {
-        Some(Ok(first)) if serde_json::from_str::<Value>(&first).ok().as_ref() == Some(header) => {}
-        Some(_) => bail!("{} belongs to a run with other parameters; delete it to start afresh", path.display()),
-        None => return Ok(done),
-    }
-    for line in lines {
-        let Ok(line) = line else { break };
-        match serde_json::from_str::<ContextData>(&line) {
-            Ok(c) => {
-                done.insert(c.index, c);
-            }
-            Err(_) => break, // torn by an interruption
-        }
-    }
-    Ok(done)
-}
-
 /// Runs `tmpd data`.
 pub fn run(a: Args) -> Result<()> {
     let scene = base_map(&a.map)?;
@@ -84,19 +61,16 @@ pub fn run(a: Args) -> Result<()> {
         }
         cfg.expert.robot_radius = r;
     }
+    // Before any file is touched: a radius that leaves the robot no room fails here.
+    let generator =
+        ContextGenerator::new(&scene, &cfg).with_context(|| format!("cannot generate data on {}", a.map))?;
     if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     let header = json!({"journal": "tmpd data", "map": a.map, "seed": a.seed, "config": cfg});
     let jpath = journal_path(&a.out);
-    let mut done = read_journal(&jpath, &header)?;
-    // Rewrite the journal without a torn tail, then append to it.
-    let mut text = serde_json::to_string(&header)? + "\n";
-    for c in done.values() {
-        text += &(serde_json::to_string(c)? + "\n");
-    }
-    write_text_atomic(&jpath, &text)?;
-    let journal = Mutex::new(std::fs::OpenOptions::new().append(true).open(&jpath)?);
+    let (journal, journaled) = Journal::open_json::<ContextData>(&jpath, Some(&header))?;
+    let mut done: BTreeMap<usize, ContextData> = journaled.into_iter().map(|c| (c.index, c)).collect();
     let todo: Vec<usize> = (0..cfg.contexts).filter(|i| !done.contains_key(i)).collect();
     if !done.is_empty() {
         eprintln!("resuming: {} of {} contexts already done ({})", done.len(), cfg.contexts, jpath.display());
@@ -110,20 +84,18 @@ pub fn run(a: Args) -> Result<()> {
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let t0 = Instant::now();
-    let fresh: Vec<ContextData> = pool.install(|| {
+    let fresh: Result<Vec<ContextData>> = pool.install(|| {
         todo.par_iter()
             .map(|&i| {
-                let c = generate_context(&scene, &cfg, a.seed, i);
-                let line = serde_json::to_string(&c).unwrap_or_default() + "\n";
-                if let Ok(mut f) = journal.lock() {
-                    let _ = f.write_all(line.as_bytes()).and_then(|()| f.flush());
-                }
+                let c = generator.generate(a.seed, i)?;
+                journal.append_json(&c)?;
                 bar.inc(1);
-                c
+                Ok(c)
             })
             .collect()
     });
     bar.finish_and_clear();
+    let fresh = fresh?;
     let gen_time = t0.elapsed().as_secs_f64();
     for c in fresh {
         done.insert(c.index, c);
@@ -137,7 +109,7 @@ pub fn run(a: Args) -> Result<()> {
     // One metadata entry: a HashMap's order is random, and the file must be the same every run.
     let meta = HashMap::from([("tmpd".to_string(), json!({"map": a.map, "seed": a.seed}).to_string())]);
     let bytes = dataset.to_safetensors(meta)?;
-    write_atomic(&a.out, |tmp| std::fs::write(tmp, &bytes).map_err(Into::into))?;
+    write_bytes_atomic(&a.out, &bytes)?;
     let sidecar = json!({
         "file": a.out.file_name().map(|f| f.to_string_lossy().into_owned()),
         "sha256": format!("{:x}", Sha256::digest(&bytes)),
@@ -156,6 +128,7 @@ pub fn run(a: Args) -> Result<()> {
         "command": std::env::args().collect::<Vec<_>>().join(" "),
     });
     write_text_atomic(&a.out.with_extension("json"), &(serde_json::to_string_pretty(&sidecar)? + "\n"))?;
+    drop(journal);
     std::fs::remove_file(&jpath).ok();
     println!(
         "{} trajectories ({} contexts) in {:.1} s on {} threads; rejected: {} without an RRT path, {} in collision, {} pairs replaced -> {}",

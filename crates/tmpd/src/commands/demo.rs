@@ -5,7 +5,7 @@
 
 use anyhow::Result;
 use std::path::PathBuf;
-use tmpd_bench::render::{Layer, render_to_file};
+use tmpd_bench::render::{Layer, Panel, render_panels};
 use tmpd_bench::{LifelongConfig, PlannerKind, lifelong};
 use tmpd_diffusion::TmpdPlanner;
 use tmpd_geom::{path_to_json_string, polyline_length};
@@ -40,15 +40,16 @@ pub fn run(a: Args) -> Result<()> {
         anchor.x,
         anchor.y,
         goals.len(),
-        planner.cfg.samples
+        planner.cfg.sampler.samples
     );
     // Per step: (samples, collision-free, classes, classes evaluated) of the back-end.
     let mut pools: Vec<(usize, usize, usize, usize)> = Vec::new();
-    let mut last_pool = Vec::new();
-    let rec = lifelong::run_trial(&cfg, a.seed, 0, PlannerKind::Tmpd, &mut planner, &mut |_, p: &TmpdPlanner, _| {
+    let (mut last_pool, mut last_step) = (Vec::new(), None);
+    let rec = lifelong::run_trial(&cfg, a.seed, 0, PlannerKind::Tmpd, &mut planner, &mut |k, p: &TmpdPlanner, _| {
         if let Some(d) = &p.last {
             pools.push((d.samples.len(), d.free.len(), d.selection.classes.len(), d.selection.evaluated));
             last_pool.clone_from(&d.samples);
+            last_step = Some(k + 1);
         }
     })?;
     println!("step  goal               time_s  free/samples  classes  evaluated  length  max|W|  tether");
@@ -79,27 +80,34 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
     let (history, taut) = lifelong::replay(&scene, &rec)?;
-    println!(
-        "trial: {}; taut tether {:.3} long, J_topo {:.3}",
-        if rec.tangle_free {
-            "every goal reached, tether never tangled"
-        } else if rec.reach {
-            "every goal reached, but the tether tangled"
-        } else {
-            "a goal was not reached"
-        },
-        polyline_length(&taut),
-        rec.topo_energy
-    );
-    let layers = vec![
-        Layer::Candidates { paths: last_pool },
-        Layer::Path { points: history.clone(), color: 0 },
-        Layer::Taut { points: taut },
-    ];
-    render_to_file(&scene, layers, &a.out)?;
+    let verdict = if rec.tangle_free {
+        "every goal reached, tether never tangled"
+    } else if rec.reach {
+        "every goal reached, but the tether tangled"
+    } else {
+        "a goal was not reached"
+    };
+    println!("trial: {verdict}; taut tether {:.3} long, J_topo {:.3}", polyline_length(&taut), rec.topo_energy);
+    let samples = match last_step {
+        Some(k) if k == goals.len() => "the last step's samples".to_string(),
+        Some(k) => format!("step {k}'s samples (the last planned)"),
+        None => "no step planned".to_string(),
+    };
+    let panel = Panel {
+        title: format!("TMPD demo, seed {}: {verdict}", a.seed),
+        scene: &scene,
+        layers: vec![
+            Layer::Candidates { paths: last_pool }.named(samples),
+            Layer::Path { points: history.clone(), color: 0 }.named("executed path"),
+            Layer::Taut { points: taut }.named("taut tether"),
+            Layer::Anchor { at: anchor }.named("anchor (tether fixed here)"),
+            Layer::Goals { points: goals.clone() }.named("goals, in visiting order"),
+        ],
+    };
+    render_panels(&[panel], &a.out)?;
     if let Some(p) = &a.path_out {
         write_text_atomic(p, &path_to_json_string(&history))?;
     }
-    println!("picture: {} (blue: executed path, red: taut tether, grey: the last step's samples)", a.out.display());
+    println!("picture: {}", a.out.display());
     Ok(())
 }

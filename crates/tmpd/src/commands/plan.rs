@@ -3,29 +3,14 @@
 use anyhow::{Context, Result, bail};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde_json::json;
+use serde_json::{Value, json};
 use std::path::PathBuf;
 use std::sync::Arc;
-use tmpd_diffusion::{MpdPlanner, TmpdPlanner};
+use tmpd_diffusion::{PlannerKind, Prior};
 use tmpd_geom::Vec2;
 use tmpd_io::{read_path, read_scene};
-use tmpd_plan::{PlanRequest, Planner, RrtConnect, StopCondition, TopoAstar, TopoAstarConfig, TopoRrt};
-use tmpd_topo::{ClassKey, DEFAULT_THRESHOLD, FreeSpace, PATH_TOLERANCE, TetherState};
-
-/// The planners `tmpd plan` knows.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum PlannerName {
-    /// Bidirectional RRT (tether-blind).
-    RrtConnect,
-    /// RRT pruning tangled branches (paper baseline).
-    TopoRrt,
-    /// Grid A* over (cell, homotopy class), pruning tangled states (paper baseline).
-    TopoAstar,
-    /// Motion Planning Diffusion: guided samples of the diffusion model (tether-blind).
-    Mpd,
-    /// TMPD: the thermodynamic sampling schedule and the topological back-end.
-    Tmpd,
-}
+use tmpd_plan::{PlanRequest, StopCondition};
+use tmpd_topo::{DEFAULT_THRESHOLD, FreeSpace, PATH_TOLERANCE, TetherState};
 
 /// Topo-A*'s closed-set key on the command line.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -36,23 +21,25 @@ pub enum KeyName {
     Winding,
 }
 
-impl PlannerName {
-    fn build(self, a: &Args) -> Result<Box<dyn Planner>> {
-        Ok(match self {
-            PlannerName::Mpd => Box::new(MpdPlanner::new(crate::model::load(a.model.as_deref())?)),
-            PlannerName::Tmpd => Box::new(TmpdPlanner::new(crate::model::load(a.model.as_deref())?)),
-            PlannerName::RrtConnect => Box::new(RrtConnect::default()),
-            PlannerName::TopoRrt => Box::new(TopoRrt::default()),
-            PlannerName::TopoAstar => Box::new(TopoAstar::new(TopoAstarConfig {
-                resolution: a.astar_resolution,
-                key: match a.astar_key {
-                    KeyName::Exact => ClassKey::Exact,
-                    KeyName::Winding => ClassKey::Winding { tolerance: 0.1 },
-                },
-                ..TopoAstarConfig::default()
-            })),
-        })
+/// The settings the command line gives `planner` (the Topo-A* flags), with `--config` merged
+/// over them.
+fn overrides(a: &Args) -> Result<Value> {
+    let mut v = json!({});
+    if a.planner == PlannerKind::TopoAstar {
+        let key = match a.astar_key {
+            KeyName::Exact => json!({"kind": "exact"}),
+            KeyName::Winding => json!({"kind": "winding", "tolerance": 0.1}),
+        };
+        v = json!({"resolution": a.astar_resolution, "key": key});
     }
+    if let Some(text) = &a.config {
+        let extra: Value = serde_json::from_str(text).context("--config is not valid JSON")?;
+        let Value::Object(extra) = extra else { bail!("--config must be a JSON object") };
+        for (k, x) in extra {
+            v[k] = x;
+        }
+    }
+    Ok(v)
 }
 
 /// Parses `x,y`.
@@ -68,9 +55,9 @@ pub fn parse_point(s: &str) -> Result<Vec2, String> {
 /// Arguments of `tmpd plan`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Which planner.
-    #[arg(long, value_enum)]
-    planner: PlannerName,
+    /// Which planner: rrt-connect, topo-rrt, topo-astar, mpd or tmpd.
+    #[arg(long)]
+    planner: PlannerKind,
     /// Scene JSON file.
     #[arg(long)]
     scene: PathBuf,
@@ -83,7 +70,8 @@ pub struct Args {
     /// Executed history from the anchor to the start (Path JSON); without it the anchor is the start.
     #[arg(long)]
     tether: Option<PathBuf>,
-    /// Robot radius (Topo-A* uses the paper's 0.02 on its grid).
+    /// Robot radius: every planner plans at it (the benchmark's relaxed 0.02 for Topo-A* is a
+    /// `tmpd bench` setting).
     #[arg(long, default_value_t = 0.05)]
     robot_radius: f64,
     /// Seed of the planner's randomness.
@@ -102,6 +90,10 @@ pub struct Args {
     /// default: the shipped model.
     #[arg(long)]
     model: Option<PathBuf>,
+    /// The planner's settings as a JSON object merged over its defaults, e.g.
+    /// `{"sampler": {"samples": 100}}` for tmpd (field names as in config.json's `settings`).
+    #[arg(long)]
+    config: Option<String>,
 }
 
 /// Runs `tmpd plan`.
@@ -130,7 +122,9 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => TetherState::new(space.clone(), a.start).context("the start")?,
     };
-    let mut planner = a.planner.build(&a)?;
+    let model =
+        if a.planner.uses_model() { Some(crate::model::load(a.model.as_deref())? as Arc<dyn Prior>) } else { None };
+    let mut planner = a.planner.build(model, &overrides(&a)?)?;
     let req = PlanRequest {
         scene: &scene,
         robot_radius: a.robot_radius,

@@ -24,7 +24,7 @@ pub fn run(a: Args) -> Result<()> {
     let scene = random_scene(&base_map(&a.map)?, &SceneGenConfig::default(), a.seed);
     let text = scene.to_json_string() + "\n";
     match a.out {
-        Some(path) => write_text_atomic(&path, &text),
+        Some(path) => Ok(write_text_atomic(&path, &text)?),
         None => {
             print!("{text}");
             Ok(())

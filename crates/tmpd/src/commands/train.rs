@@ -6,13 +6,15 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use sha2::{Digest, Sha256};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tmpd_diffusion::train::{TrainConfig, TrainState, Trainer, prepare};
-use tmpd_diffusion::{ModelConfig, ScheduleConfig, UnetConfig};
+use tmpd_diffusion::{DiffusionModel, ModelConfig, ScheduleConfig, UnetConfig};
 use tmpd_expert::Dataset;
-use tmpd_io::{write_atomic, write_text_atomic};
+use tmpd_io::{Journal, write_bytes_atomic, write_text_atomic};
+
+/// The header of `DIR/log.csv`, one row per validation.
+const LOG_HEADER: &str = "step,train_loss,val_loss,elapsed_s";
 
 /// Arguments of `tmpd train`.
 #[derive(clap::Args)]
@@ -61,12 +63,18 @@ fn read_checkpoint(dir: &Path) -> Result<Option<Checkpoint>> {
     }
 }
 
-/// The weights and config of `--init` (the config is the `.json` beside the weights).
+/// The weights and config of `--init` (the config is the `.json` beside the weights), loaded as
+/// a model so that they are checked against each other before a network is built from them.
 fn read_init(path: &Path) -> Result<(Vec<u8>, ModelConfig)> {
     let (weights, text) = crate::model::read_files(path)?;
-    let cfg: ModelConfig = serde_json::from_str(&text)
-        .with_context(|| format!("invalid model config {}", path.with_extension("json").display()))?;
-    Ok((weights, cfg))
+    let model =
+        DiffusionModel::from_bytes(&weights, &text).with_context(|| format!("invalid model {}", path.display()))?;
+    Ok((weights, model.config))
+}
+
+/// The step of a `log.csv` row (its first field).
+fn log_step(row: &str) -> Option<usize> {
+    row.split(',').next()?.parse().ok()
 }
 
 /// Runs `tmpd train`.
@@ -84,13 +92,6 @@ pub fn run(a: Args) -> Result<()> {
     let init = a.init.as_deref().map(|p| read_init(p).map(|(w, c)| (p, w, c))).transpose()?;
     let (data, norm) = prepare(&dataset, init.as_ref().map(|(_, _, c)| c.normalizer));
     let unet = match &init {
-        Some((p, _, c)) if c.unet.horizon != dataset.horizon => bail!(
-            "{} has horizon {} but the dataset {} has {}",
-            p.display(),
-            c.unet.horizon,
-            a.data.display(),
-            dataset.horizon
-        ),
         Some((_, _, c)) => c.unet.clone(),
         None => UnetConfig { horizon: dataset.horizon, ..UnetConfig::default() },
     };
@@ -101,7 +102,9 @@ pub fn run(a: Args) -> Result<()> {
         seed: a.seed,
         ..TrainConfig::default()
     };
-    let mut trainer = Trainer::new(&unet, &cfg, data)?;
+    let network = init.as_ref().map_or("a fresh network".to_string(), |(p, _, _)| format!("the model {}", p.display()));
+    let mut trainer = Trainer::new(&unet, &cfg, data)
+        .with_context(|| format!("cannot train {network} on the dataset {}", a.data.display()))?;
     if let Some((path, weights, _)) = &init {
         trainer.init_from(weights).with_context(|| format!("model {} does not fit the network", path.display()))?;
     }
@@ -110,16 +113,17 @@ pub fn run(a: Args) -> Result<()> {
         if ck.data_sha256 != data_sha || ck.config.seed != cfg.seed || ck.config.batch != cfg.batch {
             bail!("{} holds a run on other data or parameters; use another --out", a.out.display());
         }
-        let blob = std::fs::read(a.out.join(&ck.file)).with_context(|| format!("missing checkpoint {}", ck.file))?;
-        trainer.restore(&blob, &ck.state)?;
+        let path = a.out.join(&ck.file);
+        let blob = std::fs::read(&path).with_context(|| format!("missing checkpoint {}", path.display()))?;
+        trainer.restore(&blob, &ck.state).with_context(|| format!("corrupt checkpoint {}", path.display()))?;
         elapsed_before = ck.elapsed_s;
-        eprintln!("resuming at step {} ({})", ck.state.step, a.out.join(&ck.file).display());
+        eprintln!("resuming at step {} ({})", ck.state.step, path.display());
     }
-    let log_path = a.out.join("log.csv");
-    if !log_path.exists() {
-        write_text_atomic(&log_path, "step,train_loss,val_loss,elapsed_s\n")?;
-    }
-    let mut log = std::fs::OpenOptions::new().append(true).open(&log_path)?;
+    // Rows after the checkpoint's step come from steps the resumed run repeats: dropped, so that
+    // each step is logged once.
+    let resumed_at = trainer.step;
+    let (log, _) =
+        Journal::open(&a.out.join("log.csv"), Some(LOG_HEADER), |row| log_step(row).is_some_and(|s| s <= resumed_at))?;
     let bar = if a.quiet { ProgressBar::hidden() } else { ProgressBar::new(cfg.steps as u64) };
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {msg}  {elapsed} elapsed, eta {eta}")
@@ -138,8 +142,7 @@ pub fn run(a: Args) -> Result<()> {
             let train_loss = window.iter().sum::<f32>() / window.len().max(1) as f32;
             window.clear();
             let elapsed = elapsed_before + t0.elapsed().as_secs_f64();
-            writeln!(log, "{},{train_loss},{val},{elapsed:.1}", trainer.step)?;
-            log.flush()?;
+            log.append(&format!("{},{train_loss},{val},{elapsed:.1}", trainer.step))?;
             bar.set_message(format!("train {train_loss:.4}  val {val:.4}"));
             if trainer.record_validation(val) {
                 let record = json!({
@@ -155,13 +158,13 @@ pub fn run(a: Args) -> Result<()> {
                     training: record,
                 };
                 let weights = trainer.ema_safetensors()?;
-                write_atomic(&a.out.join("model.safetensors"), |p| std::fs::write(p, &weights).map_err(Into::into))?;
+                write_bytes_atomic(&a.out.join("model.safetensors"), &weights)?;
                 write_text_atomic(&a.out.join("model.json"), &(serde_json::to_string_pretty(&model)? + "\n"))?;
             }
             // The checkpoint file is named by its step and written before the JSON that points at it.
             let file = format!("checkpoint-{}.safetensors", trainer.step);
             let blob = trainer.checkpoint_safetensors()?;
-            write_atomic(&a.out.join(&file), |p| std::fs::write(p, &blob).map_err(Into::into))?;
+            write_bytes_atomic(&a.out.join(&file), &blob)?;
             let previous = read_checkpoint(&a.out)?.map(|c| c.file);
             let ck = Checkpoint {
                 state: trainer.state(),

@@ -1,0 +1,214 @@
+//! The planner registry: every planner's name (the `--planner` and `--planners` values, the keys of
+//! `trials.jsonl` and `results.json`), how it is built from settings, and the robot radius the
+//! benchmark gives it. The CLI, the benchmark and the Python package all go through it.
+//!
+//! Settings are each planner's serde config (`RrtConnectConfig`, `TopoRrtConfig`,
+//! `TopoAstarConfig`, [`MpdConfig`], [`TmpdConfig`]); a build takes a JSON object of overrides that
+//! is merged into the defaults, so any field can be set by name and an unknown one is an error.
+
+use crate::{DiffusionError, MpdConfig, MpdPlanner, Prior, TmpdConfig, TmpdPlanner};
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use std::sync::Arc;
+use tmpd_plan::{Planner, RrtConnect, RrtConnectConfig, TopoAstar, TopoAstarConfig, TopoRrt, TopoRrtConfig};
+
+/// A planner of the registry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlannerKind {
+    /// Grid A* over (lattice point, homotopy class), pruning tangled states (paper baseline).
+    TopoAstar,
+    /// RRT pruning tangled branches (paper baseline).
+    TopoRrt,
+    /// Motion Planning Diffusion: guided samples of the diffusion model (tether-blind).
+    Mpd,
+    /// TMPD: the thermodynamic sampling schedule and the topological back-end.
+    Tmpd,
+    /// Tether-blind bidirectional RRT (a reference point, not in the paper's tables).
+    RrtConnect,
+}
+
+impl std::fmt::Display for PlannerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for PlannerKind {
+    type Err = DiffusionError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL.into_iter().find(|k| k.name() == s).ok_or_else(|| DiffusionError::UnknownPlanner { name: s.into() })
+    }
+}
+
+/// Recursively merges `patch` into `base` (objects field by field, anything else replaced).
+fn merge(base: &mut Value, patch: &Value) {
+    match (base, patch) {
+        (Value::Object(b), Value::Object(p)) => {
+            for (k, v) in p {
+                match b.get_mut(k) {
+                    Some(slot) => merge(slot, v),
+                    None => {
+                        b.insert(k.clone(), v.clone());
+                    }
+                }
+            }
+        }
+        (b, p) => *b = p.clone(),
+    }
+}
+
+impl PlannerKind {
+    /// All of them, in table order.
+    pub const ALL: [PlannerKind; 5] =
+        [PlannerKind::TopoRrt, PlannerKind::TopoAstar, PlannerKind::Mpd, PlannerKind::Tmpd, PlannerKind::RrtConnect];
+
+    /// The command-line and JSON name.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlannerKind::TopoAstar => "topo-astar",
+            PlannerKind::TopoRrt => "topo-rrt",
+            PlannerKind::Mpd => "mpd",
+            PlannerKind::Tmpd => "tmpd",
+            PlannerKind::RrtConnect => "rrt-connect",
+        }
+    }
+
+    /// The name in the paper's tables.
+    pub fn label(self) -> &'static str {
+        match self {
+            PlannerKind::TopoAstar => "Topo-A*",
+            PlannerKind::TopoRrt => "Topo-RRT",
+            PlannerKind::Mpd => "MPD",
+            PlannerKind::Tmpd => "TMPD",
+            PlannerKind::RrtConnect => "RRTConnect",
+        }
+    }
+
+    /// Every name, comma-separated (for messages).
+    pub fn names() -> String {
+        Self::ALL.map(Self::name).join(", ")
+    }
+
+    /// Parses a comma-separated list of names.
+    pub fn parse_list(s: &str) -> Result<Vec<PlannerKind>, DiffusionError> {
+        let mut out = Vec::new();
+        for name in s.split(',').map(str::trim).filter(|n| !n.is_empty()) {
+            let k: PlannerKind = name.parse()?;
+            if out.contains(&k) {
+                return Err(DiffusionError::DuplicatePlanner { name: name.into() });
+            }
+            out.push(k);
+        }
+        if out.is_empty() {
+            return Err(DiffusionError::NoPlanner);
+        }
+        Ok(out)
+    }
+
+    /// Whether it needs the diffusion model.
+    pub fn uses_model(self) -> bool {
+        matches!(self, PlannerKind::Mpd | PlannerKind::Tmpd)
+    }
+
+    /// Whether it keeps the tether below the tangle threshold (prunes or vetoes tangled paths).
+    pub fn is_tether_aware(self) -> bool {
+        matches!(self, PlannerKind::TopoAstar | PlannerKind::TopoRrt | PlannerKind::Tmpd)
+    }
+
+    /// The robot radius the benchmark plans and checks this planner at: 0.05, except the paper's
+    /// relaxed 0.02 for Topo-A* on its grid (paper Sec. V-A). A benchmark setting only: a caller
+    /// that names a radius always gets it.
+    pub fn benchmark_robot_radius(self) -> f64 {
+        if self == PlannerKind::TopoAstar { 0.02 } else { 0.05 }
+    }
+
+    /// Its default settings, as JSON.
+    pub fn default_settings(self) -> Value {
+        let v = match self {
+            PlannerKind::TopoAstar => serde_json::to_value(TopoAstarConfig::default()),
+            PlannerKind::TopoRrt => serde_json::to_value(TopoRrtConfig::default()),
+            PlannerKind::RrtConnect => serde_json::to_value(RrtConnectConfig::default()),
+            PlannerKind::Mpd => serde_json::to_value(MpdConfig::default()),
+            PlannerKind::Tmpd => serde_json::to_value(TmpdConfig::default()),
+        };
+        v.unwrap_or_default()
+    }
+
+    /// Its config: the defaults with `overrides` (a JSON object, possibly empty or null) merged in.
+    fn config<T: DeserializeOwned>(self, overrides: &Value) -> Result<T, DiffusionError> {
+        let mut v = self.default_settings();
+        match overrides {
+            Value::Null => {}
+            Value::Object(_) => merge(&mut v, overrides),
+            got => return Err(DiffusionError::SettingsNotAnObject { planner: self, got: got.clone() }),
+        }
+        serde_json::from_value(v).map_err(|source| DiffusionError::InvalidSetting { planner: self, source })
+    }
+
+    /// Builds the planner with its defaults and `overrides` (see [`PlannerKind::config`]); the
+    /// diffusion planners need `model`.
+    pub fn build(
+        self,
+        model: Option<Arc<dyn Prior>>,
+        overrides: &Value,
+    ) -> Result<Box<dyn Planner + Send>, DiffusionError> {
+        let model = || model.clone().ok_or(DiffusionError::NeedsModel { planner: self });
+        Ok(match self {
+            PlannerKind::TopoAstar => Box::new(TopoAstar::new(self.config(overrides)?)),
+            PlannerKind::TopoRrt => Box::new(TopoRrt { cfg: self.config(overrides)? }),
+            PlannerKind::RrtConnect => Box::new(RrtConnect { cfg: self.config(overrides)? }),
+            PlannerKind::Mpd => {
+                let cfg = self.config(overrides)?;
+                Box::new(MpdPlanner { cfg, ..MpdPlanner::new(model()?) })
+            }
+            PlannerKind::Tmpd => {
+                let cfg = self.config(overrides)?;
+                Box::new(TmpdPlanner { cfg, ..TmpdPlanner::new(model()?) })
+            }
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_name_parses_back_to_its_planner() {
+        for k in PlannerKind::ALL {
+            assert_eq!(k.name().parse::<PlannerKind>().ok(), Some(k));
+            assert_eq!(serde_json::to_value(k).ok(), Some(Value::String(k.name().into())), "the JSON key is the name");
+        }
+        assert!(matches!("astar".parse::<PlannerKind>(), Err(DiffusionError::UnknownPlanner { .. })));
+        assert!(matches!(PlannerKind::parse_list("mpd, mpd"), Err(DiffusionError::DuplicatePlanner { .. })));
+        assert!(matches!(PlannerKind::parse_list(" , "), Err(DiffusionError::NoPlanner)));
+        assert_eq!(PlannerKind::parse_list("tmpd,topo-rrt").ok(), Some(vec![PlannerKind::Tmpd, PlannerKind::TopoRrt]));
+    }
+
+    #[test]
+    fn overrides_set_fields_by_name_and_refuse_unknown_ones() {
+        let p = PlannerKind::TopoAstar.build(None, &serde_json::json!({"resolution": 0.02})).ok();
+        assert_eq!(p.map(|p| p.settings()["resolution"].clone()), Some(serde_json::json!(0.02)));
+        let e = PlannerKind::TopoRrt.build(None, &serde_json::json!({"stepp": 0.1})).err();
+        assert!(matches!(e, Some(DiffusionError::InvalidSetting { planner: PlannerKind::TopoRrt, .. })));
+        let e = PlannerKind::TopoRrt.build(None, &serde_json::json!([1])).err();
+        assert!(matches!(e, Some(DiffusionError::SettingsNotAnObject { .. })));
+        assert!(matches!(PlannerKind::Mpd.build(None, &Value::Null).err(), Some(DiffusionError::NeedsModel { .. })));
+        for k in PlannerKind::ALL.into_iter().filter(|k| !k.uses_model()) {
+            let p = k.build(None, &Value::Null).ok();
+            assert_eq!(p.map(|p| p.settings()), Some(k.default_settings()), "{k}: settings round-trip");
+        }
+    }
+
+    #[test]
+    fn nested_overrides_merge_into_the_defaults() {
+        let mut v = PlannerKind::Tmpd.default_settings();
+        merge(&mut v, &serde_json::json!({"sampler": {"samples": 100}}));
+        let cfg: TmpdConfig = serde_json::from_value(v).unwrap_or_default();
+        assert_eq!(cfg.sampler.samples, 100);
+        assert_eq!(cfg.sampler.noise_scale, TmpdConfig::default().sampler.noise_scale, "the rest stays");
+    }
+}
