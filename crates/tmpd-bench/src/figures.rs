@@ -96,10 +96,10 @@ pub fn candidate_pool(
         title: format!("TMPD: {} samples, {classes} classes, {evaluated} evaluated", samples.len()),
         scene: &scene,
         layers: vec![
-            Layer::Candidates { paths: samples },
-            Layer::Path { points: history, color: 0 },
-            Layer::Path { points: chosen, color: 1 },
-            Layer::Taut { points: taut },
+            Layer::Candidates { paths: samples }.named("guided samples"),
+            Layer::Path { points: history, color: 0 }.named("executed path so far"),
+            Layer::Path { points: chosen, color: 1 }.named("chosen path"),
+            Layer::Taut { points: taut }.named("taut tether after it"),
         ],
     };
     render_panels(&[panel], out)

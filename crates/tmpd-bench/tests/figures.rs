@@ -82,6 +82,11 @@ fn a_picture_with_named_layers_has_a_legend_of_layers_and_obstacles() {
     let svg = dir.join("legend.svg");
     render_panels(&[Panel { title: "a title".into(), scene: &scene, layers: layers.clone() }], &svg).unwrap();
     let text = std::fs::read_to_string(&svg).unwrap();
+    let texts: Vec<&str> = text
+        .split("<text")
+        .skip(1)
+        .filter_map(|t| Some(t.split_once('>')?.1.split_once("</text>")?.0.trim()))
+        .collect();
     for label in [
         "samples of the last step",
         "executed path",
@@ -90,10 +95,10 @@ fn a_picture_with_named_layers_has_a_legend_of_layers_and_obstacles() {
         "goals, in visiting order",
         "base-map obstacle",
         "added obstacle",
-        ">1<",
-        ">2<",
+        "1",
+        "2",
     ] {
-        assert!(text.contains(label), "the picture lacks '{label}'");
+        assert!(texts.contains(&label), "the picture lacks '{label}': {texts:?}");
     }
     // Bitmaps have no text, so no legend; the picture is still drawn.
     let png = dir.join("legend.png");

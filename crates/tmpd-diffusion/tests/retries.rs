@@ -105,6 +105,36 @@ fn when_every_candidate_tangles_tmpd_unwinds_by_retracing_its_history() {
 }
 
 #[test]
+fn a_stop_condition_ends_tmpd_between_batches_with_its_best_candidate() {
+    // The same wound tether without unwinding: every batch tangles. A budget of two batches ends
+    // the call after the second with the back-end's best-scored (tangling) candidate as `best`.
+    let s = scene(vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)]);
+    let history = arc(0.4, PI, 2.5 * PI);
+    let robot = *history.last().unwrap();
+    let tether = TetherState::from_path(Arc::new(FreeSpace::new(&s).unwrap()), &history).unwrap();
+    let goal = Vec2::new(0.8 * (190f64.to_radians()).cos(), 0.8 * (190f64.to_radians()).sin());
+    let req = request(&s, robot, goal, Some(&tether));
+    let mut plain = TmpdPlanner::new(straight());
+    plain.cfg.unwind = false;
+    let err = plain.plan(&req, &StopCondition::iterations(2), &mut ChaCha8Rng::seed_from_u64(0)).unwrap_err();
+    match err {
+        PlanError::Timeout { best: Some(best), iterations: 2, .. } => {
+            assert_eq!((best[0], *best.last().unwrap()), (robot, goal));
+            let mut after = tether.clone();
+            after.extend(&best[1..]).unwrap();
+            assert!(after.max_abs_winding() >= DEFAULT_THRESHOLD, "the best so far tangles");
+        }
+        e => panic!("{e}"),
+    }
+    // MPD stops likewise when no batch has a free sample: after the budget, with no best path.
+    let walled = scene(vec![Obstacle::rect(Vec2::new(0.0, 0.0), Vec2::new(0.05, 0.9))]);
+    let req = request(&walled, Vec2::new(-0.5, 0.0), Vec2::new(0.5, 0.0), None);
+    let mut mpd = MpdPlanner::new(straight());
+    let err = mpd.plan(&req, &StopCondition::iterations(3), &mut ChaCha8Rng::seed_from_u64(0)).unwrap_err();
+    assert!(matches!(err, PlanError::Timeout { best: None, iterations: 3, .. }), "{err}");
+}
+
+#[test]
 fn the_prefixes_retrace_the_history_and_the_longest_unwinds_it() {
     let scene = scene(vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)]);
     let space = Arc::new(FreeSpace::new(&scene).unwrap());

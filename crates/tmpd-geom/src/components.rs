@@ -193,8 +193,8 @@ mod tests {
     fn components_separate_the_pockets_of_a_wall() {
         let scene = wall();
         let (below, above) = (Vec2::new(0.3, -0.6), Vec2::new(-0.3, 0.6));
-        let lookups: [fn(&Components, &Scene, Vec2) -> Option<ComponentId>; 2] =
-            [|c, s, p| c.component(s, p), |c, _, p| c.nearest(p)];
+        type Lookup = fn(&Components, &Scene, Vec2) -> Option<ComponentId>;
+        let lookups: [Lookup; 2] = [|c, s, p| c.component(s, p), |c, _, p| c.nearest(p)];
         for lattice in [Lattice::corners(&scene.bounds, 0.01), Lattice::cell_centres(&scene.bounds, 200)] {
             let Some(lattice) = lattice else { panic!("a valid lattice") };
             let (tight, loose) = (Components::new(&scene, 0.05, lattice), Components::new(&scene, 0.02, lattice));

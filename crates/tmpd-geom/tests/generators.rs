@@ -1,7 +1,7 @@
 //! The benchmark scene generator obeys the paper's rules; trials obey ours; both are seeded.
 #![allow(clippy::unwrap_used)]
 
-use tmpd_geom::{SceneGenConfig, Shape, TrialConfig, base_map, random_scene, sample_trial};
+use tmpd_geom::{GeomError, SceneGenConfig, Shape, TrialConfig, Vec2, base_map, random_scene, sample_trial};
 
 #[test]
 fn random_scenes_follow_the_paper() {
@@ -59,5 +59,37 @@ fn trials_are_free_and_spaced() {
             }
             assert!(all[..i].iter().all(|q| q.dist(*p) >= 0.3));
         }
+    }
+}
+
+#[test]
+fn trials_are_those_drawn_before_the_shared_component_grid() {
+    // The benchmark tables depend on these: the trial of seed 1 on random dense2d scene 0, as
+    // drawn before the trial sampler and the dataset shared one free-space grid.
+    let s = random_scene(&base_map("dense2d").unwrap(), &SceneGenConfig::default(), 0);
+    let t = sample_trial(&s, &TrialConfig::default(), 1).unwrap();
+    assert_eq!(t.anchor, Vec2::new(-0.1950286726703041, -0.8392325821404363));
+    assert_eq!(t.waypoints[0], Vec2::new(-0.5531582482021746, 0.9062732772041318));
+    assert_eq!(t.waypoints[4], Vec2::new(-0.893614597617781, 0.44392161437410227));
+}
+
+#[test]
+fn a_robot_radius_without_free_space_is_refused_at_once() {
+    let s = base_map("dense2d").unwrap();
+    let cfg = TrialConfig { robot_radius: 1.5, ..TrialConfig::default() };
+    let err = sample_trial(&s, &cfg, 0).err();
+    assert!(matches!(&err, Some(GeomError::Field { field, .. }) if field == "robot_radius"), "{err:?}");
+}
+
+#[test]
+fn a_reach_resolution_without_a_usable_lattice_is_refused() {
+    let s = base_map("dense2d").unwrap();
+    for reach_resolution in [0.0, -0.01, f64::NAN, 1e-6] {
+        let cfg = TrialConfig { reach_resolution, ..TrialConfig::default() };
+        let err = sample_trial(&s, &cfg, 0).err();
+        assert!(
+            matches!(&err, Some(GeomError::Field { field, .. }) if field == "reach_resolution"),
+            "{reach_resolution}: {err:?}"
+        );
     }
 }

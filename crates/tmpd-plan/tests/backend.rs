@@ -5,8 +5,7 @@ use std::f64::consts::PI;
 use std::sync::Arc;
 use tmpd_geom::{Bounds, Obstacle, Scene, Vec2};
 use tmpd_plan::{BackendConfig, backend};
-use tmpd_topo::ClassKey;
-use tmpd_topo::{FreeSpace, TetherState};
+use tmpd_topo::{ClassKey, FreeSpace, TetherState};
 
 fn scene() -> Scene {
     Scene::new(Bounds::square(1.0), vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)])
@@ -87,4 +86,13 @@ fn the_winding_grouping_merges_paths_with_close_winding_vectors() {
     let sel = backend::select(&tether, &[cw.clone(), ccw, cw], &cfg).unwrap().unwrap();
     assert_eq!(sel.classes.len(), 2);
     assert_eq!(sel.classes.iter().map(|c| c.members).sum::<usize>(), 3);
+}
+
+#[test]
+fn an_empty_candidate_is_an_error_not_a_panic() {
+    // Regression (issue 15): the back-end sliced `[1..]` off every candidate.
+    let (tether, ccw, _) = setup();
+    let err = backend::select(&tether, &[ccw, Vec::new()], &BackendConfig::default()).unwrap_err();
+    assert!(matches!(err, tmpd_plan::PlanError::EmptyCandidate { index: 1 }), "{err}");
+    assert!(backend::select(&tether, &[], &BackendConfig::default()).unwrap().is_none(), "no candidates: none");
 }

@@ -20,12 +20,13 @@ fn lifelong_bench_writes_its_contract_files_and_figures() {
     // The planners' effective settings are recorded.
     assert_eq!(results["config"]["settings"]["rrt-connect"]["max_extension"], 0.3);
     assert!(results["config"]["settings"]["topo-rrt"].is_object());
+    // Both planners reach every goal of these two seeded trials; Topo-RRT, tether-aware, never
+    // tangles.
+    assert_eq!(results["planners"]["topo-rrt"]["tangle_free"], 1.0);
     for name in ["topo-rrt", "rrt-connect"] {
         let p = &results["planners"][name];
         assert_eq!(p["trials"], 2);
-        for key in ["reach", "tangle_free"] {
-            assert!(p[key].as_f64().unwrap() >= 0.0);
-        }
+        assert_eq!(p["reach"], 1.0, "{name}");
         for key in ["mean", "std", "median"] {
             assert!(p["time_s"][key].is_number());
         }
@@ -39,6 +40,15 @@ fn lifelong_bench_writes_its_contract_files_and_figures() {
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
     assert_eq!(lines.len(), 4);
+    // The tangle-free share is the records' own: trials whose every step kept the tether untangled.
+    for name in ["topo-rrt", "rrt-connect"] {
+        let mine: Vec<&serde_json::Value> = lines.iter().filter(|l| l["planner"] == name).collect();
+        let untangled = mine
+            .iter()
+            .filter(|l| l["reach"] == true && l["steps"].as_array().unwrap().iter().all(|s| s["tangle_free"] == true))
+            .count();
+        assert_eq!(results["planners"][name]["tangle_free"].as_f64(), Some(untangled as f64 / mine.len() as f64));
+    }
     for l in &lines {
         assert_eq!(l["waypoints"].as_array().unwrap().len(), 5);
         assert!(l["scene"]["obstacles"].is_array() && l["anchor"].is_array() && l["seed"] == 3);
@@ -119,5 +129,13 @@ fn demo_runs_a_lifelong_trial_and_draws_it() {
     let pic = d.join("demo.svg");
     let text = ok(&tmpd(&["demo", "--out", &s(&pic)]));
     assert!(text.contains("planner: TMPD") && text.contains("picture:"), "{text}");
-    assert!(std::fs::read_to_string(&pic).unwrap().contains("<svg"));
+    let svg = std::fs::read_to_string(&pic).unwrap();
+    assert!(svg.contains("<svg"));
+    // The picture explains itself: a legend of what is drawn, the goals numbered.
+    let texts: Vec<&str> =
+        svg.split("<text").skip(1).filter_map(|t| Some(t.split_once('>')?.1.split_once("</text>")?.0.trim())).collect();
+    for label in ["executed path", "taut tether", "base-map obstacle", "added obstacle", "1", "5"] {
+        assert!(texts.contains(&label), "the demo picture lacks '{label}': {texts:?}");
+    }
+    assert!(texts.iter().any(|t| t.starts_with("anchor")) && texts.iter().any(|t| t.contains("samples")), "{texts:?}");
 }

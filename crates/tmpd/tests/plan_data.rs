@@ -234,3 +234,18 @@ fn data_with_a_robot_radius_that_leaves_no_free_space_fails_at_once() {
     fails_with(&run, "a robot of radius 1.5 has no free space");
     assert!(!out.exists() && !out.with_extension("partial.jsonl").exists(), "nothing written");
 }
+
+#[test]
+fn data_refuses_a_journal_with_a_corrupt_record_instead_of_dropping_it() {
+    let d = dir("data-journal");
+    let out = d.join("j.safetensors");
+    let header = serde_json::json!({"journal": "tmpd data", "map": "dense2d", "seed": 2,
+        "config": tmpd_expert::DataConfig { contexts: 2, per_context: 1, ..Default::default() }});
+    // A complete line that is no record: not an interruption's torn tail, so not dropped silently.
+    let journal = out.with_extension("partial.jsonl");
+    std::fs::write(&journal, format!("{header}\n{{\"index\": 0}}\n")).unwrap();
+    let args = ["data", "--contexts", "2", "--per-context", "1", "--seed", "2", "--out", &s(&out), "--quiet"];
+    fails_with(&tmpd_within(&args, Duration::from_secs(120)), "j.partial.jsonl line 2");
+    assert!(!out.exists());
+    assert!(std::fs::read_to_string(&journal).unwrap().contains("{\"index\": 0}"), "the journal is kept as it was");
+}
