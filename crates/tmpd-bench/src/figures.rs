@@ -1,9 +1,9 @@
 //! The paper's figures from trial records: the planners on one trial side by side (Fig. 5) and
 //! TMPD's candidate pool with the chosen path and its taut tether (Fig. 4).
 
+use crate::error::{BenchError, Result};
 use crate::lifelong::{LifelongConfig, TrialRecord, make_trial, replay, run_trial};
 use crate::render::{Layer, Panel, render_panels};
-use anyhow::{Result, bail};
 use std::collections::BTreeSet;
 use std::path::Path;
 use std::sync::Arc;
@@ -32,7 +32,7 @@ pub fn candidate_pool_trial(records: &[TrialRecord]) -> Option<usize> {
 /// Fig. 5: every planner's executed history (blue) and final taut tether (red) on trial `i`.
 pub fn side_by_side(records: &[TrialRecord], i: usize, out: &Path) -> Result<()> {
     let mine: Vec<&TrialRecord> = records.iter().filter(|r| r.trial == i).collect();
-    let Some(first) = mine.first() else { bail!("no records of trial {i}") };
+    let Some(first) = mine.first() else { return Err(BenchError::NoRecords { trial: i }) };
     let scene = Scene::from_json_value(&first.scene)?;
     let mut panels = Vec::new();
     for r in &mine {
@@ -89,7 +89,7 @@ pub fn candidate_pool(
         }
     })?;
     let Some(Shown { score: (evaluated, classes), history, samples, chosen, taut }) = best else {
-        bail!("TMPD planned no step of trial {i}")
+        return Err(BenchError::NoPlannedStep { trial: i });
     };
     let (scene, _, _) = make_trial(cfg, seed, i)?;
     let panel = Panel {

@@ -2,11 +2,12 @@
 //! an anchor visits waypoints in turn; each planner plans each step from the current position
 //! with the tether state, the step is executed and the tether updated.
 
-use tmpd_diffusion::PlannerKind;
+use crate::error::Result;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
+use tmpd_diffusion::PlannerKind;
 use tmpd_geom::{Scene, SceneGenConfig, TrialConfig, Vec2, base_map, derive_seed, random_scene, sample_trial};
 use tmpd_plan::{PlanRequest, Planner, StopCondition};
 use tmpd_topo::{Barrier, DEFAULT_THRESHOLD, FreeSpace, TetherState};
@@ -47,7 +48,7 @@ impl Default for LifelongConfig {
 
 /// The scene and the anchor + waypoints of trial `i` of a run seeded with `seed` (the same for
 /// every planner).
-pub fn make_trial(cfg: &LifelongConfig, seed: u64, i: usize) -> anyhow::Result<(Scene, Vec2, Vec<Vec2>)> {
+pub fn make_trial(cfg: &LifelongConfig, seed: u64, i: usize) -> Result<(Scene, Vec2, Vec<Vec2>)> {
     let scene = random_scene(&base_map(&cfg.map)?, &cfg.scene, derive_seed(seed, 2 * i as u64));
     let trial = sample_trial(&scene, &cfg.trial, derive_seed(seed, 2 * i as u64 + 1))?;
     Ok((scene, trial.anchor, trial.waypoints))
@@ -119,7 +120,7 @@ pub fn run_trial<P: Planner + ?Sized>(
     kind: PlannerKind,
     planner: &mut P,
     observe: &mut dyn FnMut(usize, &P, &TetherState),
-) -> anyhow::Result<TrialRecord> {
+) -> Result<TrialRecord> {
     let (scene, anchor, waypoints) = make_trial(cfg, seed, i)?;
     let space = Arc::new(FreeSpace::new(&scene)?);
     let mut tether = TetherState::new(space, anchor)?;
@@ -188,7 +189,7 @@ pub fn run_trial<P: Planner + ?Sized>(
 }
 
 /// The executed history of a record (up to a step that cannot be executed) and its taut tether.
-pub fn replay(scene: &Scene, rec: &TrialRecord) -> anyhow::Result<(Vec<Vec2>, Vec<Vec2>)> {
+pub fn replay(scene: &Scene, rec: &TrialRecord) -> Result<(Vec<Vec2>, Vec<Vec2>)> {
     let space = Arc::new(FreeSpace::new(scene)?);
     let mut tether = TetherState::new(space, Vec2::new(rec.anchor[0], rec.anchor[1]))?;
     for s in rec.steps.iter().filter(|s| s.path.len() > 1) {

@@ -1,6 +1,6 @@
 //! Pictures of scenes, paths and taut tethers (plotters, SVG or PNG by file extension).
 
-use anyhow::{Result, anyhow, bail};
+use crate::error::{BenchError, Result};
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -109,7 +109,7 @@ pub fn render_panels(panels: &[Panel], out: &Path) -> Result<()> {
     write_atomic(out, |tmp| match ext.as_deref() {
         Some("svg") => draw_all(SVGBackend::new(tmp, size).into_drawing_area(), panels, true),
         Some("png") => draw_all(BitMapBackend::new(tmp, size).into_drawing_area(), panels, false),
-        _ => bail!("unsupported picture format for {} (use .svg or .png)", out.display()),
+        _ => Err(BenchError::PictureFormat { path: out.into(), supported: ".svg or .png" }),
     })
 }
 
@@ -118,7 +118,7 @@ pub fn render_panels(panels: &[Panel], out: &Path) -> Result<()> {
 pub fn render_animation(frames: &[Panel], out: &Path, delay_ms: u32) -> Result<()> {
     const STRIP: usize = 6;
     if frames.is_empty() {
-        bail!("no frames to draw into {}", out.display());
+        return Err(BenchError::NoFrames { path: out.into() });
     }
     let ext = out.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     if ext.as_deref() != Some("gif") {
@@ -137,9 +137,9 @@ pub fn render_animation(frames: &[Panel], out: &Path, delay_ms: u32) -> Result<(
     let size = (SIZE / 2, SIZE / 2);
     write_atomic(out, |tmp| {
         let backend =
-            BitMapBackend::gif(tmp, size, delay_ms).map_err(|err| anyhow!("cannot start the GIF: {err:?}"))?;
+            BitMapBackend::gif(tmp, size, delay_ms).map_err(|err| fail(format!("cannot start the GIF: {err:?}")))?;
         let root = backend.into_drawing_area();
-        let e = |err: DrawingAreaErrorKind<_>| anyhow!("drawing failed: {err:?}");
+        let e = |err: DrawingAreaErrorKind<_>| fail(err);
         for f in frames {
             root.fill(&WHITE).map_err(e)?;
             draw(root.clone(), f.scene, &f.layers, false)?;
@@ -166,8 +166,8 @@ where
     Ok(())
 }
 
-fn fail(err: impl std::fmt::Debug) -> anyhow::Error {
-    anyhow!("drawing failed: {err:?}")
+fn fail(err: impl std::fmt::Debug) -> BenchError {
+    BenchError::Drawing { reason: format!("{err:?}") }
 }
 
 /// Whether a picture of these layers gets a legend (when it can have text).

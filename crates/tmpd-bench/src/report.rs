@@ -1,9 +1,9 @@
 //! Metrics over trial records (paper Sec. V-A, "Evaluation Metrics") and the tables.
 
 use crate::lifelong::{TrialRecord, points};
-use tmpd_diffusion::PlannerKind;
 use serde::Serialize;
 use std::collections::BTreeMap;
+use tmpd_diffusion::PlannerKind;
 use tmpd_geom::{polyline_length, resample_polyline, smoothness};
 
 /// Mean and standard deviation.

@@ -1,9 +1,9 @@
 //! Runs trials × planners in parallel, appending each finished trial to `trials.jsonl` so that an
 //! interrupted run resumes where it stopped, then writes `results.json` and `table.md`.
 
+use crate::error::{BenchError, Result};
 use crate::lifelong::{LifelongConfig, TrialRecord, run_trial};
 use crate::report::{summarize_all, table_md};
-use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
 use serde_json::json;
 use std::path::Path;
@@ -75,17 +75,17 @@ fn resume(path: &Path) -> Result<(Journal, Vec<TrialRecord>)> {
 /// Runs (or resumes) `spec` into `dir`; `progress(done, total)` after every trial. Returns every
 /// record, sorted by planner then trial.
 pub fn run(spec: &RunSpec, dir: &Path, progress: &(dyn Fn(usize, usize) + Sync)) -> Result<Vec<TrialRecord>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    std::fs::create_dir_all(dir).map_err(|source| BenchError::CreateDir { path: dir.into(), source })?;
     let config = spec.config_json();
     let config_path = dir.join("config.json");
+    let json_err = |source| BenchError::Json { path: config_path.clone(), source };
     if let Ok(old) = std::fs::read_to_string(&config_path) {
-        let old: serde_json::Value =
-            serde_json::from_str(&old).with_context(|| format!("invalid {}", config_path.display()))?;
+        let old: serde_json::Value = serde_json::from_str(&old).map_err(json_err)?;
         if old != config {
-            bail!("{} holds a run with another configuration; use another --out or delete it", dir.display());
+            return Err(BenchError::OtherRun { dir: dir.into() });
         }
     } else {
-        write_text_atomic(&config_path, &serde_json::to_string_pretty(&config)?)?;
+        write_text_atomic(&config_path, &serde_json::to_string_pretty(&config).map_err(json_err)?)?;
     }
     let jsonl = dir.join("trials.jsonl");
     let (journal, mut records) = resume(&jsonl)?;
@@ -102,9 +102,9 @@ pub fn run(spec: &RunSpec, dir: &Path, progress: &(dyn Fn(usize, usize) + Sync))
     let one = |&(k, i): &(PlannerKind, usize)| -> Result<()> {
         let mut planner = spec.planner(k)?;
         let rec = run_trial(&spec.cfg, spec.seed, i, k, &mut *planner, &mut |_, _, _| {})
-            .with_context(|| format!("trial {i} with {}", k.name()))?;
+            .map_err(|e| BenchError::Trial { trial: i, planner: k, source: Box::new(e) })?;
         journal.append_json(&rec)?;
-        let mut s = sink.lock().map_err(|_| anyhow::anyhow!("a trial thread panicked"))?;
+        let mut s = sink.lock().map_err(|_| BenchError::ThreadPanicked)?;
         s.0 += 1;
         s.1.push(rec);
         progress(s.0, total);
@@ -118,7 +118,7 @@ pub fn run(spec: &RunSpec, dir: &Path, progress: &(dyn Fn(usize, usize) + Sync))
         Some(j) if j > 1 => pool(j)?.install(|| diffusion.par_iter().try_for_each(one))?,
         _ => diffusion.iter().try_for_each(one)?,
     }
-    let new = sink.into_inner().map_err(|_| anyhow::anyhow!("a trial thread panicked"))?.1;
+    let new = sink.into_inner().map_err(|_| BenchError::ThreadPanicked)?.1;
     records.extend(new);
     records.sort_by_key(|r| (r.planner, r.trial));
     write_results(spec, dir, &records)?;
@@ -140,7 +140,10 @@ pub fn write_results(spec: &RunSpec, dir: &Path, records: &[TrialRecord]) -> Res
             "smoothness": "sum ||q[i+1] - 2 q[i] + q[i-1]|| / dt^2 over the step's path resampled to smoothness_points points by arc length, dt = 1/(smoothness_points - 1), over the steps of reached trials",
         },
     });
-    write_text_atomic(&dir.join("results.json"), &serde_json::to_string_pretty(&results)?)?;
+    let path = dir.join("results.json");
+    let text =
+        serde_json::to_string_pretty(&results).map_err(|source| BenchError::Json { path: path.clone(), source })?;
+    write_text_atomic(&path, &text)?;
     write_text_atomic(&dir.join("table.md"), &table_md(&summaries))?;
     Ok(())
 }

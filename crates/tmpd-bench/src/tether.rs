@@ -2,14 +2,14 @@
 //! trial's executed steps are replayed by the robot dragging a simulated cable, which settles after
 //! each step and is checked against the planner's tether model.
 
+use crate::error::{BenchError, Result};
 use crate::lifelong::{TrialRecord, points};
-use tmpd_diffusion::PlannerKind;
 use crate::report::{MeanStdMedian, with_median};
-use anyhow::{Context, Result};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
+use tmpd_diffusion::PlannerKind;
 use tmpd_geom::{Scene, Vec2};
 use tmpd_io::write_text_atomic;
 use tmpd_tether::{CableConfig, simulate};
@@ -48,7 +48,7 @@ pub struct TetherTrial {
 
 /// Simulates the steps of `rec` that were executed collision-free, in order, with one cable.
 pub fn simulate_record(rec: &TrialRecord, cfg: &CableConfig) -> Result<TetherTrial> {
-    let scene = Scene::from_json_value(&rec.scene).context("scene of the record")?;
+    let scene = Scene::from_json_value(&rec.scene)?;
     let mut path = vec![Vec2::new(rec.anchor[0], rec.anchor[1])];
     let mut breaks = Vec::new();
     for s in rec.steps.iter().take_while(|s| s.collision_free && s.path.len() > 1 && s.error.is_none()) {
@@ -149,22 +149,26 @@ pub fn simulate_run(
             t
         })
         .collect::<Result<_>>()?;
+    let jsonl = dir.join("tether.jsonl");
+    let json_err = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| BenchError::Json { path, source }
+    };
     let mut lines = String::new();
     for t in &trials {
-        lines.push_str(&serde_json::to_string(t)?);
+        lines.push_str(&serde_json::to_string(t).map_err(json_err(&jsonl))?);
         lines.push('\n');
     }
-    write_text_atomic(&dir.join("tether.jsonl"), &lines)?;
+    write_text_atomic(&jsonl, &lines)?;
     let summary = summarize(&trials);
     let results_path = dir.join("results.json");
-    let text =
-        std::fs::read_to_string(&results_path).with_context(|| format!("cannot read {}", results_path.display()))?;
-    let mut results: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("invalid {}", results_path.display()))?;
+    let text = tmpd_io::read_text("results file", &results_path)?;
+    let mut results: serde_json::Value = serde_json::from_str(&text).map_err(json_err(&results_path))?;
     if let Some(obj) = results.as_object_mut() {
         obj.insert("tether_sim".into(), serde_json::json!({ "config": cfg, "planners": summary }));
     }
-    write_text_atomic(&results_path, &serde_json::to_string_pretty(&results)?)?;
+    let text = serde_json::to_string_pretty(&results).map_err(json_err(&results_path))?;
+    write_text_atomic(&results_path, &text)?;
     Ok(summary)
 }
 

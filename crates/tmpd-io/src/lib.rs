@@ -67,7 +67,8 @@ pub enum IoError {
     },
 }
 
-fn read_text(kind: &'static str, path: &Path) -> Result<String, IoError> {
+/// Reads a text file; `kind` names what it holds in the error.
+pub fn read_text(kind: &'static str, path: &Path) -> Result<String, IoError> {
     std::fs::read_to_string(path).map_err(|source| IoError::Read { kind, path: path.into(), source })
 }
 

@@ -7,8 +7,8 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
-use tmpd_geom::{SceneGenConfig, TrialConfig, base_map, derive_seed, random_scene, sample_trial};
 use tmpd_diffusion::PlannerKind;
+use tmpd_geom::{SceneGenConfig, TrialConfig, base_map, derive_seed, random_scene, sample_trial};
 use tmpd_plan::{PlanRequest, StopCondition};
 use tmpd_topo::{FreeSpace, TetherState};
 
@@ -26,8 +26,13 @@ fn main() {
             let mut tether = TetherState::new(space, t.anchor).expect("free anchor");
             let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(7, trial));
             for &goal in &t.waypoints {
-                let req =
-                    PlanRequest { scene: &scene, robot_radius: radius, start: tether.end(), goal, tether: Some(&tether) };
+                let req = PlanRequest {
+                    scene: &scene,
+                    robot_radius: radius,
+                    start: tether.end(),
+                    goal,
+                    tether: Some(&tether),
+                };
                 match planner.plan(&req, &StopCondition::time(30.0), &mut rng) {
                     Ok(out) => {
                         times.push(out.stats.time_s);

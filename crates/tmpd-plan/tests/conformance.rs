@@ -147,6 +147,9 @@ fn the_same_seed_gives_the_same_path() {
     }
 }
 
+/// Whether an error is the one a case expects.
+type Expected = fn(&PlanError) -> bool;
+
 #[test]
 fn bad_requests_are_typed_errors() {
     let prior = prior();
@@ -157,7 +160,7 @@ fn bad_requests_are_typed_errors() {
         let mut rng = ChaCha8Rng::seed_from_u64(0);
         let stop = StopCondition::time(5.0);
         let ok = PlanRequest { scene: &scene, robot_radius: RADIUS, start: anchor, goal: goals[0], tether: None };
-        let cases: [(PlanRequest, fn(&PlanError) -> bool); 6] = [
+        let cases: [(PlanRequest, Expected); 6] = [
             (PlanRequest { start: inside, ..ok }, |e| matches!(e, PlanError::InvalidStart { .. })),
             (PlanRequest { start: Vec2::new(f64::NAN, 0.0), ..ok }, |e| matches!(e, PlanError::InvalidStart { .. })),
             (PlanRequest { goal: Vec2::new(5.0, 0.0), ..ok }, |e| matches!(e, PlanError::InvalidGoal { .. })),

@@ -145,13 +145,13 @@ fn draw_figures(spec: &RunSpec, records: &[tmpd_bench::TrialRecord], out: &Path)
     let fig5 = out.join("planners.svg");
     let drawn = figures::side_by_side_trial(records)
         .context("no trial to show")
-        .and_then(|i| figures::side_by_side(records, i, &fig5).map(|()| i));
+        .and_then(|i| Ok(figures::side_by_side(records, i, &fig5).map(|()| i)?));
     report_figure("the planners", &fig5, drawn);
     if let (Some(model), true) = (&spec.model, spec.planners.contains(&PlannerKind::Tmpd)) {
         let fig4 = out.join("candidates.svg");
         let drawn = figures::candidate_pool_trial(records)
             .context("TMPD planned no step of any trial")
-            .and_then(|i| figures::candidate_pool(&spec.cfg, spec.seed, i, model, None, &fig4).map(|()| i));
+            .and_then(|i| Ok(figures::candidate_pool(&spec.cfg, spec.seed, i, model, None, &fig4).map(|()| i)?));
         report_figure("the candidates", &fig4, drawn);
     }
 }

@@ -41,5 +41,5 @@ pub fn run(a: Args) -> Result<()> {
             layers.push(Layer::Path { points, color: i });
         }
     }
-    render_to_file(&scene, layers, &a.out)
+    Ok(render_to_file(&scene, layers, &a.out)?)
 }
