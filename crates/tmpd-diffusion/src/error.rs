@@ -112,7 +112,7 @@ pub enum DiffusionError {
         got: serde_json::Value,
     },
     /// A planner's settings name an unknown field or give a value of the wrong type.
-    #[error("invalid settings for {planner}: {source}")]
+    #[error("invalid settings for {planner}")]
     InvalidSetting {
         /// The planner.
         planner: PlannerKind,

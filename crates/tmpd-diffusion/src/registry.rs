@@ -1,6 +1,6 @@
 //! The planner registry: every planner's name (the `--planner` and `--planners` values, the keys of
 //! `trials.jsonl` and `results.json`), how it is built from settings, and the robot radius the
-//! benchmark gives it. The CLI, the benchmark and the Python package all go through it.
+//! benchmark gives it. Every front end (the CLI, the benchmark) goes through it.
 //!
 //! Settings are each planner's serde config (`RrtConnectConfig`, `TopoRrtConfig`,
 //! `TopoAstarConfig`, [`MpdConfig`], [`TmpdConfig`]); a build takes a JSON object of overrides that
@@ -43,10 +43,12 @@ impl std::str::FromStr for PlannerKind {
     }
 }
 
-/// Recursively merges `patch` into `base` (objects field by field, anything else replaced).
+/// Recursively merges `patch` into `base` (objects field by field, anything else replaced). An
+/// object whose `"kind"` differs from the base's is another variant of a tagged enum (a barrier, a
+/// class key): it replaces the base whole.
 fn merge(base: &mut Value, patch: &Value) {
     match (base, patch) {
-        (Value::Object(b), Value::Object(p)) => {
+        (Value::Object(b), Value::Object(p)) if p.get("kind").is_none_or(|k| b.get("kind") == Some(k)) => {
             for (k, v) in p {
                 match b.get_mut(k) {
                     Some(slot) => merge(slot, v),
@@ -64,6 +66,11 @@ impl PlannerKind {
     /// All of them, in table order.
     pub const ALL: [PlannerKind; 5] =
         [PlannerKind::TopoRrt, PlannerKind::TopoAstar, PlannerKind::Mpd, PlannerKind::Tmpd, PlannerKind::RrtConnect];
+    /// The planners of the paper's Table II (lifelong navigation).
+    pub const TABLE_II: [PlannerKind; 4] =
+        [PlannerKind::TopoAstar, PlannerKind::TopoRrt, PlannerKind::Mpd, PlannerKind::Tmpd];
+    /// The planners of the paper's Table I (tether-free queries).
+    pub const TABLE_I: [PlannerKind; 2] = [PlannerKind::Mpd, PlannerKind::Tmpd];
 
     /// The command-line and JSON name.
     pub fn name(self) -> &'static str {
@@ -201,6 +208,25 @@ mod tests {
             let p = k.build(None, &Value::Null).ok();
             assert_eq!(p.map(|p| p.settings()), Some(k.default_settings()), "{k}: settings round-trip");
         }
+    }
+
+    #[test]
+    fn every_built_planner_answers_to_its_registry_name() {
+        let prior: Arc<dyn Prior> = Arc::new(crate::ScriptedPrior::straight(16));
+        for k in PlannerKind::ALL {
+            let p = k.build(Some(prior.clone()), &Value::Null).ok();
+            assert_eq!(p.map(|p| p.name()), Some(k.name()));
+        }
+    }
+
+    #[test]
+    fn an_override_may_switch_the_variant_of_a_tagged_setting() {
+        let log = serde_json::json!({"backend": {"barrier": {"kind": "log", "scale": 0.8, "knee": 0.95}}});
+        let cfg: Option<TmpdConfig> = PlannerKind::Tmpd.config(&log).ok();
+        assert_eq!(cfg.map(|c| c.backend.barrier), Some(tmpd_topo::Barrier::REFERENCE_LOG));
+        let key = serde_json::json!({"key": {"kind": "winding", "tolerance": 0.1}});
+        let cfg: Option<TopoAstarConfig> = PlannerKind::TopoAstar.config(&key).ok();
+        assert_eq!(cfg.map(|c| c.key), Some(tmpd_topo::ClassKey::Winding { tolerance: 0.1 }));
     }
 
     #[test]

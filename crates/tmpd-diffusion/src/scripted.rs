@@ -16,8 +16,9 @@ pub struct ScriptedPrior {
 }
 
 impl ScriptedPrior {
-    /// Straight lines of `horizon` waypoints, in a workspace normalised from [-1, 1]².
+    /// Straight lines of `horizon` waypoints (at least 2), in a workspace normalised from [-1, 1]².
     pub fn straight(horizon: usize) -> Self {
+        let horizon = horizon.max(2);
         Self {
             schedule: NoiseSchedule::exponential(&ScheduleConfig::default()),
             normalizer: Normalizer { min: [-1.0, -1.0], max: [1.0, 1.0] },

@@ -211,15 +211,33 @@ pub enum DatasetError {
         attempts_per_pair: usize,
     },
     /// Not a safetensors file.
-    #[error("not a valid safetensors file: {0}")]
-    Format(String),
-    /// A tensor is missing or has the wrong dtype or shape.
-    #[error("tensor '{name}': {message}")]
-    Tensor {
+    #[error("not a valid safetensors file")]
+    Format(#[source] safetensors::SafeTensorError),
+    /// A tensor the dataset needs is missing.
+    #[error("tensor '{name}' is missing")]
+    MissingTensor {
         /// Tensor name.
-        name: String,
-        /// What is wrong.
-        message: String,
+        name: &'static str,
+    },
+    /// A tensor has another dtype or shape than the dataset's.
+    #[error("tensor '{name}' is {found_dtype} of shape {found:?}, expected {expected_dtype} of shape {expected}")]
+    TensorShape {
+        /// Tensor name.
+        name: &'static str,
+        /// The dtype it must have.
+        expected_dtype: &'static str,
+        /// The shape it must have (`?` for any size).
+        expected: &'static str,
+        /// Its dtype.
+        found_dtype: String,
+        /// Its shape.
+        found: Vec<usize>,
+    },
+    /// A trajectory holds a NaN or infinite coordinate.
+    #[error("trajectory {trajectory} holds a non-finite coordinate")]
+    NonFinite {
+        /// Its index.
+        trajectory: usize,
     },
 }
 
@@ -282,7 +300,7 @@ impl Dataset {
         let traj = f32_bytes(&self.points);
         let (start, goal) = (f32_bytes(&self.start), f32_bytes(&self.goal));
         let ctx: Vec<u8> = self.context.iter().flat_map(|c| c.to_le_bytes()).collect();
-        let fmt = |e: safetensors::SafeTensorError| DatasetError::Format(e.to_string());
+        let fmt = DatasetError::Format;
         let views = vec![
             ("trajectories", TensorView::new(Dtype::F32, vec![n, self.horizon, 2], &traj).map_err(fmt)?),
             ("start", TensorView::new(Dtype::F32, vec![n, 2], &start).map_err(fmt)?),
@@ -294,49 +312,35 @@ impl Dataset {
 
     /// Reads a dataset from safetensors bytes (checking names, dtypes and shapes).
     pub fn from_safetensors(bytes: &[u8]) -> Result<Self, DatasetError> {
-        let st = safetensors::SafeTensors::deserialize(bytes).map_err(|e| DatasetError::Format(e.to_string()))?;
-        let get = |name: &str, dtype: Dtype, rank: usize| {
-            let t =
-                st.tensor(name).map_err(|_| DatasetError::Tensor { name: name.into(), message: "missing".into() })?;
-            if t.dtype() != dtype || t.shape().len() != rank {
-                return Err(DatasetError::Tensor {
-                    name: name.into(),
-                    message: format!("expected {dtype:?} of rank {rank}, got {:?} {:?}", t.dtype(), t.shape()),
-                });
+        let st = safetensors::SafeTensors::deserialize(bytes).map_err(DatasetError::Format)?;
+        let wrong = |name, t: &TensorView, expected_dtype, expected| DatasetError::TensorShape {
+            name,
+            expected_dtype,
+            expected,
+            found_dtype: format!("{:?}", t.dtype()),
+            found: t.shape().to_vec(),
+        };
+        let get = |name: &'static str, dtype: Dtype, expected: &'static str, ok: &dyn Fn(&[usize]) -> bool| {
+            let t = st.tensor(name).map_err(|_| DatasetError::MissingTensor { name })?;
+            let dtype_name = if dtype == Dtype::F32 { "F32" } else { "I64" };
+            if t.dtype() != dtype || !ok(t.shape()) {
+                return Err(wrong(name, &t, dtype_name, expected));
             }
             Ok(t)
         };
-        let traj = get("trajectories", Dtype::F32, 3)?;
+        let traj = get("trajectories", Dtype::F32, "[N, H, 2]", &|s| s.len() == 3 && s[2] == 2)?;
         let (n, horizon) = (traj.shape()[0], traj.shape()[1]);
-        if traj.shape()[2] != 2 {
-            return Err(DatasetError::Tensor {
-                name: "trajectories".into(),
-                message: "last dimension must be 2".into(),
-            });
-        }
         let pairs = |b: &[u8]| -> Vec<[f32; 2]> {
             b.chunks_exact(8)
                 .map(|c| [f32::from_le_bytes([c[0], c[1], c[2], c[3]]), f32::from_le_bytes([c[4], c[5], c[6], c[7]])])
                 .collect()
         };
-        let start = get("start", Dtype::F32, 2)?;
-        let goal = get("goal", Dtype::F32, 2)?;
-        let ctx = get("context", Dtype::I64, 1)?;
-        for (name, t, shape) in [("start", &start, vec![n, 2]), ("goal", &goal, vec![n, 2]), ("context", &ctx, vec![n])]
-        {
-            if t.shape() != shape.as_slice() {
-                return Err(DatasetError::Tensor {
-                    name: name.into(),
-                    message: format!("expected shape {shape:?}, got {:?}", t.shape()),
-                });
-            }
-        }
+        let start = get("start", Dtype::F32, "[N, 2]", &|s| s == [n, 2])?;
+        let goal = get("goal", Dtype::F32, "[N, 2]", &|s| s == [n, 2])?;
+        let ctx = get("context", Dtype::I64, "[N]", &|s| s == [n])?;
         let points = pairs(traj.data());
-        if points.iter().flatten().any(|x| !x.is_finite()) {
-            return Err(DatasetError::Tensor {
-                name: "trajectories".into(),
-                message: "contains non-finite values".into(),
-            });
+        if let Some(i) = points.iter().position(|p| !p.iter().all(|x| x.is_finite())) {
+            return Err(DatasetError::NonFinite { trajectory: i / horizon.max(1) });
         }
         Ok(Dataset {
             horizon,

@@ -26,6 +26,12 @@ pub enum GeomError {
     /// A path has no points.
     #[error("the path has no points")]
     EmptyPath,
+    /// No point of the scene keeps a robot of this radius clear of the obstacles and bounds.
+    #[error("a robot of radius {robot_radius} has no free space on this scene")]
+    NoFreeSpace {
+        /// The robot radius.
+        robot_radius: f64,
+    },
     /// A path point lies outside the scene bounds.
     #[error("path point {index} ({x}, {y}) lies outside the scene bounds", x = point.x, y = point.y)]
     OutOfBounds {

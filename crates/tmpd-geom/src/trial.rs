@@ -54,8 +54,8 @@ pub struct Trial {
 }
 
 /// Samples a trial with a seeded RNG (deterministic for a seed). A robot radius that leaves no
-/// free space, or a lattice spacing that gives no usable lattice, is a [`GeomError::Field`] naming
-/// the setting; a point that rejection sampling cannot place is a [`GeomError::NoSample`].
+/// free space is a [`GeomError::NoFreeSpace`], a lattice spacing that gives no usable lattice a
+/// [`GeomError::Field`] naming the setting; a point that rejection sampling cannot place is a [`GeomError::NoSample`].
 pub fn sample_trial(scene: &Scene, cfg: &TrialConfig, seed: u64) -> Result<Trial, GeomError> {
     let lattice = Lattice::corners(&scene.bounds, cfg.reach_resolution).ok_or_else(|| {
         field_err(
@@ -65,10 +65,7 @@ pub fn sample_trial(scene: &Scene, cfg: &TrialConfig, seed: u64) -> Result<Trial
     })?;
     let reach = Components::new(scene, cfg.robot_radius, lattice);
     let Some(component) = reach.largest() else {
-        return Err(field_err(
-            "robot_radius",
-            format!("a robot of radius {} has no free space on this scene", cfg.robot_radius),
-        ));
+        return Err(GeomError::NoFreeSpace { robot_radius: cfg.robot_radius });
     };
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let (lo, hi) = (scene.bounds.min, scene.bounds.max);

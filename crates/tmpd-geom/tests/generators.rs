@@ -78,7 +78,7 @@ fn a_robot_radius_without_free_space_is_refused_at_once() {
     let s = base_map("dense2d").unwrap();
     let cfg = TrialConfig { robot_radius: 1.5, ..TrialConfig::default() };
     let err = sample_trial(&s, &cfg, 0).err();
-    assert!(matches!(&err, Some(GeomError::Field { field, .. }) if field == "robot_radius"), "{err:?}");
+    assert!(matches!(err, Some(GeomError::NoFreeSpace { robot_radius: 1.5 })), "{err:?}");
 }
 
 #[test]

@@ -11,7 +11,8 @@ use tmpd_topo::{
     Barrier, ClassKey, DEFAULT_THRESHOLD, HomotopyKey, TetherState, Veto, same_winding_class, winding_vector,
 };
 
-/// Back-end settings; the defaults are the paper's.
+/// Back-end settings; the defaults are the paper's, except the class key: exact by default (ours),
+/// where the reference code groups by winding vectors within 0.3.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct BackendConfig {
@@ -21,7 +22,7 @@ pub struct BackendConfig {
     pub barrier: Barrier,
     /// The veto threshold `W_th`.
     pub threshold: f64,
-    /// How candidates are grouped (the reference code: winding vectors within 0.3).
+    /// How candidates are grouped (default exact; the reference code: winding vectors within 0.3).
     pub class_key: ClassKey,
 }
 
@@ -74,6 +75,12 @@ pub fn select(
     candidates: &[Vec<Vec2>],
     cfg: &BackendConfig,
 ) -> Result<Option<Selection>, PlanError> {
+    crate::planner::check_positive("backend.threshold", cfg.threshold, true)?;
+    crate::planner::check_class_key("backend.class_key.tolerance", &cfg.class_key)?;
+    if !cfg.length_weight.is_finite() {
+        let (field, value) = ("backend.length_weight", cfg.length_weight);
+        return Err(PlanError::InvalidSetting { field, value, expected: "a finite number" });
+    }
     if let Some(index) = candidates.iter().position(|c| c.is_empty()) {
         return Err(PlanError::EmptyCandidate { index });
     }

@@ -28,6 +28,16 @@ pub enum PlanError {
         /// The radius given.
         radius: f64,
     },
+    /// A planner setting holds a value it cannot plan with.
+    #[error("invalid setting {field} = {value}: {expected}")]
+    InvalidSetting {
+        /// The field, as spelt in the settings (`resolution`, `key.tolerance`, ...).
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// What a valid value is.
+        expected: &'static str,
+    },
     /// The tether of the request does not end at the start.
     #[error("the tether ends at ({x}, {y}), not at the start", x = end.x, y = end.y)]
     TetherNotAtStart {
@@ -76,7 +86,7 @@ pub enum PlanError {
         index: usize,
     },
     /// The generative model failed (its own error type is the source).
-    #[error("the model failed: {0}")]
+    #[error("the model failed")]
     Model(#[source] Box<dyn std::error::Error + Send + Sync>),
     /// The tether state could not be updated (the path is invalid for the topology).
     #[error(transparent)]

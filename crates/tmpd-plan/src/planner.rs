@@ -6,7 +6,7 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
 use tmpd_geom::{Scene, Vec2};
-use tmpd_topo::TetherState;
+use tmpd_topo::{ClassKey, TetherState};
 
 /// One planning query.
 #[derive(Clone, Copy, Debug)]
@@ -37,10 +37,27 @@ impl PlanRequest<'_> {
         if !(self.goal.is_finite() && self.scene.point_is_free(self.goal, r)) {
             return Err(PlanError::InvalidGoal { point: self.goal, radius: r });
         }
-        if let Some(t) = self.tether.filter(|t| t.end().dist(self.start) > 1e-9) {
+        // The benchmark counts a step as reached within 1e-6 of its goal: the same tolerance.
+        if let Some(t) = self.tether.filter(|t| t.end().dist(self.start) > 1e-6) {
             return Err(PlanError::TetherNotAtStart { end: t.end() });
         }
         Ok(())
+    }
+}
+
+/// Checks that setting `field` is a positive finite number (`allow_inf`: or +∞, e.g. a threshold
+/// that vetoes nothing).
+pub(crate) fn check_positive(field: &'static str, value: f64, allow_inf: bool) -> Result<(), PlanError> {
+    let ok = value > 0.0 && (value.is_finite() || allow_inf);
+    let expected = if allow_inf { "a positive number" } else { "a positive finite number" };
+    if ok { Ok(()) } else { Err(PlanError::InvalidSetting { field, value, expected }) }
+}
+
+/// Checks a [`ClassKey`]'s tolerance.
+pub(crate) fn check_class_key(field: &'static str, key: &ClassKey) -> Result<(), PlanError> {
+    match *key {
+        ClassKey::Exact => Ok(()),
+        ClassKey::Winding { tolerance } => check_positive(field, tolerance, false),
     }
 }
 
@@ -54,9 +71,14 @@ pub struct StopCondition {
 }
 
 impl StopCondition {
-    /// Stop after `seconds`.
+    /// Stop after `seconds` (a negative or NaN time is over at once, one too large to hold never).
     pub fn time(seconds: f64) -> Self {
-        Self { max_time: Some(Duration::from_secs_f64(seconds)), max_iterations: None }
+        let t = Duration::try_from_secs_f64(seconds.max(0.0)).unwrap_or(if seconds > 0.0 {
+            Duration::MAX
+        } else {
+            Duration::ZERO
+        });
+        Self { max_time: Some(t), max_iterations: None }
     }
     /// Stop after `n` iterations.
     pub fn iterations(n: usize) -> Self {

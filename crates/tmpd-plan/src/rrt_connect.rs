@@ -64,6 +64,7 @@ impl Planner for RrtConnect {
 
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
         req.validate()?;
+        crate::planner::check_positive("max_extension", self.cfg.max_extension, false)?;
         let clock = stop.start();
         let (mut a, mut b) = (Tree::new(req.start), Tree::new(req.goal));
         let mut a_is_start = true;

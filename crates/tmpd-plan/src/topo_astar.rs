@@ -2,7 +2,7 @@
 //! states (lattice point, homotopy key), rejecting states whose tether would wind `≥ W_th`.
 //!
 //! The key is the exact reduced sleeve ([`SleeveArena`], default) or, as in the paper, the winding
-//! vector quantised to `quantum`. A state's winding vector needs no per-move `atan2`: it is
+//! vector rounded to multiples of the [`ClassKey::Winding`] tolerance. A state's winding vector needs no per-move `atan2`: it is
 //! `W_hist + turns(p) − turns(start) + Σ cut crossings`, and the crossings are integer counts
 //! updated by sign tests.
 
@@ -83,6 +83,9 @@ impl Planner for TopoAstar {
 
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, _rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
         req.validate()?;
+        crate::planner::check_positive("resolution", self.cfg.resolution, false)?;
+        crate::planner::check_positive("threshold", self.cfg.threshold, true)?;
+        crate::planner::check_class_key("key.tolerance", &self.cfg.key)?;
         let clock = stop.start();
         let (scene, r) = (req.scene, req.robot_radius);
         let (res, veto) = (self.cfg.resolution, Veto::new(self.cfg.threshold));

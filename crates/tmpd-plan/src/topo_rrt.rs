@@ -53,6 +53,16 @@ impl Planner for TopoRrt {
 
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
         req.validate()?;
+        crate::planner::check_positive("step", self.cfg.step, false)?;
+        crate::planner::check_positive("threshold", self.cfg.threshold, true)?;
+        let bias = self.cfg.goal_bias;
+        if !(0.0..=1.0).contains(&bias) {
+            return Err(PlanError::InvalidSetting {
+                field: "goal_bias",
+                value: bias,
+                expected: "a probability in [0, 1]",
+            });
+        }
         let clock = stop.start();
         let centers: Vec<Vec2> = req.scene.obstacles.iter().map(|o| o.shape.center()).collect();
         let m = centers.len();

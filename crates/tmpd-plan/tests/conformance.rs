@@ -1,8 +1,9 @@
-//! One conformance suite for every planner of the registry, on the same fixed-seed benchmark
-//! trials: a found path runs from the start to the goal and is collision-free at the requested
-//! radius (exact segment tests); a planner's tangle verdict equals the taut tether's; the
-//! topology-aware planners never tangle; bad requests give typed errors; stop conditions (time and
-//! iterations) end the call; the same seed gives the same path.
+//! One conformance suite for every planner of the registry, on the same fixed-seed random
+//! benchmark scenes and trials (`random_scene` + `sample_trial`, seeds 0–2): a found path runs
+//! from the start to the goal and is collision-free at the requested radius (exact segment tests);
+//! a planner's tangle verdict equals the taut tether's; Topo-A* and Topo-RRT never tangle (TMPD
+//! may return its flagged fallback); bad requests and bad settings give typed errors; stop
+//! conditions (time and iterations) end the call; the same seed gives the same path.
 //!
 //! MPD and TMPD run on a [`ScriptedPrior`]: for a registered start/goal pair it predicts the noise
 //! that makes x̂₀ a known collision-free route, so the samples are that route (plus guidance); for
@@ -262,18 +263,39 @@ fn an_explicit_robot_radius_wins_for_every_planner() {
     // returned paths 0.041-0.047 from obstacles at a requested 0.05.
     let prior = prior();
     let (scene, anchor, goals) = trials().remove(2);
-    for r in [0.05, 0.07] {
+    for r in [0.05, 0.06] {
         for (k, mut planner) in planners(&prior) {
             if k.uses_model() {
-                continue; // the scripted routes keep 0.05 only
+                continue; // the scripted routes are drawn for 0.05 only
             }
             let req = PlanRequest { scene: &scene, robot_radius: r, start: anchor, goal: goals[0], tether: None };
-            let Ok(out) = planner.plan(&req, &StopCondition::time(30.0), &mut ChaCha8Rng::seed_from_u64(0)) else {
-                continue; // a wider robot may find no way: the contract is about found paths
-            };
+            let out = planner.plan(&req, &StopCondition::time(30.0), &mut ChaCha8Rng::seed_from_u64(0));
+            let out = out.unwrap_or_else(|e| panic!("{k} at radius {r}: {e}"));
             let clearance =
                 out.path.windows(2).map(|w| scene.segment_sdf(w[0], w[1], 0.0).0).fold(f64::INFINITY, f64::min);
             assert!(clearance >= r - 1e-9, "{k} at radius {r}: clearance {clearance}");
+        }
+    }
+}
+
+#[test]
+fn settings_a_planner_cannot_plan_with_are_typed_errors() {
+    let prior: Arc<dyn Prior> = prior();
+    let (scene, anchor, goals) = trials().remove(0);
+    let req = PlanRequest { scene: &scene, robot_radius: RADIUS, start: anchor, goal: goals[0], tether: None };
+    let cases = [
+        (PlannerKind::TopoRrt, serde_json::json!({"goal_bias": 2.0}), "goal_bias"),
+        (PlannerKind::TopoRrt, serde_json::json!({"step": 0.0}), "step"),
+        (PlannerKind::TopoAstar, serde_json::json!({"resolution": -0.01}), "resolution"),
+        (PlannerKind::TopoAstar, serde_json::json!({"key": {"kind": "winding", "tolerance": 0.0}}), "key.tolerance"),
+        (PlannerKind::RrtConnect, serde_json::json!({"max_extension": 0.0}), "max_extension"),
+        (PlannerKind::Tmpd, serde_json::json!({"backend": {"threshold": -1.0}}), "backend.threshold"),
+    ];
+    for (k, settings, name) in cases {
+        let mut planner = k.build(Some(prior.clone()), &settings).unwrap();
+        match planner.plan(&req, &StopCondition::time(5.0), &mut ChaCha8Rng::seed_from_u64(0)) {
+            Err(PlanError::InvalidSetting { field, .. }) => assert_eq!(field, name, "{k}"),
+            other => panic!("{k} with {settings}: {:?}", other.map(|o| o.path.len())),
         }
     }
 }

@@ -18,13 +18,17 @@ proptest! {
     fn a_planned_path_is_collision_free(seed in 0u64..10_000, radius in 0.02f64..0.06, aware in any::<bool>()) {
         let scene = random_scene(&base_map("dense2d").unwrap(), &SceneGenConfig::default(), seed);
         let cfg = TrialConfig { robot_radius: radius, waypoints: 1, ..TrialConfig::default() };
-        let Ok(trial) = sample_trial(&scene, &cfg, seed) else { return Ok(()) };
+        let trial = sample_trial(&scene, &cfg, seed);
+        prop_assume!(trial.is_ok(), "no trial for this radius");
+        let trial = trial.unwrap();
         let tether = TetherState::new(Arc::new(FreeSpace::new(&scene).unwrap()), trial.anchor).unwrap();
         let req = PlanRequest { scene: &scene, robot_radius: radius, start: trial.anchor, goal: trial.waypoints[0], tether: Some(&tether) };
         let mut planner: Box<dyn Planner> = if aware { Box::new(TopoRrt::default()) } else { Box::new(RrtConnect::default()) };
-        let Ok(out) = planner.plan(&req, &StopCondition::time(20.0), &mut ChaCha8Rng::seed_from_u64(seed)) else {
-            return Ok(()); // a typed failure is within the contract; the property is about found paths
-        };
+        let out = planner.plan(&req, &StopCondition::time(20.0), &mut ChaCha8Rng::seed_from_u64(seed));
+        // A typed failure is within the contract; the property is about found paths (proptest
+        // fails the test when too many cases are rejected).
+        prop_assume!(out.is_ok(), "no path found");
+        let out = out.unwrap();
         prop_assert_eq!(out.path.first(), Some(&req.start));
         prop_assert_eq!(out.path.last(), Some(&req.goal));
         for w in out.path.windows(2) {

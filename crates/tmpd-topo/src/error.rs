@@ -93,7 +93,8 @@ pub enum TopoError {
         /// The obstacle whose polygon it belongs to; `None` for the bounds.
         obstacle: Option<usize>,
     },
-    /// The triangulator did not insert an edge of a polygon as a constraint.
+    /// The triangulator did not insert an edge of a polygon as a constraint (a defensive check:
+    /// spade reports no such case for the polygons we build, but a silent gap would break the keys).
     #[error("the triangulator refused edge {edge} of {}", ring(*obstacle))]
     ConstraintRefused {
         /// Index of the edge in its polygon (from vertex `edge` to `edge + 1`).

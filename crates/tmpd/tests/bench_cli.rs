@@ -20,6 +20,10 @@ fn lifelong_bench_writes_its_contract_files_and_figures() {
     // The planners' effective settings are recorded.
     assert_eq!(results["config"]["settings"]["rrt-connect"]["max_extension"], 0.3);
     assert!(results["config"]["settings"]["topo-rrt"].is_object());
+    // ... with the robot radius the benchmark plans and checks each at.
+    for name in ["topo-rrt", "rrt-connect"] {
+        assert_eq!(results["config"]["settings"][name]["robot_radius"], 0.05, "{name}");
+    }
     // Both planners reach every goal of these two seeded trials; Topo-RRT, tether-aware, never
     // tangles.
     assert_eq!(results["planners"]["topo-rrt"]["tangle_free"], 1.0);
@@ -82,7 +86,21 @@ fn diffusion_planners_run_on_the_shipped_model() {
         let path = v["path"].as_array().unwrap();
         assert_eq!(path.len(), 64);
         assert!(v["tangle_free"].is_boolean() && v["max_abs_winding"].is_number());
+        // The stats name what a diffusion planner did, not a search planner's counters.
+        let st = &v["stats"];
+        assert!(
+            st["batches"].as_u64().unwrap() >= 1
+                && st["samples"].as_u64().unwrap() >= st["free_samples"].as_u64().unwrap()
+        );
+        assert!(st["iterations"].is_null() && st["nodes"].is_null());
+        assert_eq!(st["classes"].is_number(), planner == "tmpd");
     }
+    // `--config` sets a planner's settings by name; an unknown one is an error naming it.
+    let args = ["plan", "--planner", "tmpd", "--scene", &s(&scene), "--start=-0.7,-0.6", "--goal", "0.7,0.6"];
+    let out = ok(&tmpd(&[&args[..], &["--config", r#"{"sampler": {"samples": 8}}"#]].concat()));
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["stats"]["samples"].as_u64().unwrap() % 8, 0, "{v}");
+    fails_with(&tmpd(&[&args[..], &["--config", r#"{"sampler": {"sample": 8}}"#]].concat()), "sample");
     // A corrupt model file: a clear error naming the file.
     let bad = d.join("bad.safetensors");
     std::fs::write(&bad, b"not a model").unwrap();
@@ -138,4 +156,31 @@ fn demo_runs_a_lifelong_trial_and_draws_it() {
         assert!(texts.contains(&label), "the demo picture lacks '{label}': {texts:?}");
     }
     assert!(texts.iter().any(|t| t.starts_with("anchor")) && texts.iter().any(|t| t.contains("samples")), "{texts:?}");
+}
+
+#[test]
+fn a_benchmark_gives_topo_astar_the_papers_radius_and_records_it() {
+    // Regression (issue 15): the relaxed 0.02 is a benchmark setting, recorded in config.json.
+    let out = dir("astar-radius").join("run");
+    let args = ["bench", "lifelong", "--planners", "topo-astar", "--trials", "1", "--seed", "3", "--no-figures"];
+    ok(&tmpd(&[&args[..], &["--out", &s(&out)]].concat()));
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["settings"]["topo-astar"]["robot_radius"], 0.02);
+    let trial: serde_json::Value =
+        serde_json::from_str(std::fs::read_to_string(out.join("trials.jsonl")).unwrap().lines().next().unwrap())
+            .unwrap();
+    assert_eq!(trial["robot_radius"], 0.02);
+}
+
+#[test]
+fn a_figure_never_fails_the_benchmark() {
+    // Regression (issue 15): this run exited 1 after every trial ran, because TMPD planned no step
+    // of trial 0 and Fig. 4 insisted on trial 0.
+    let out = dir("figure-never-fails").join("run");
+    let args = ["bench", "lifelong", "--planners", "tmpd,mpd", "--trials", "2", "--seed", "8675309"];
+    let text = ok(&tmpd(&[&args[..], &["--out", &s(&out)]].concat()));
+    for file in ["results.json", "table.md", "trials.jsonl", "config.json"] {
+        assert!(out.join(file).exists(), "{file}: {text}");
+    }
 }

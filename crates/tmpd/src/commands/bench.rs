@@ -71,11 +71,11 @@ struct Ablation {
 /// Runs `tmpd bench`.
 pub fn run(a: Args) -> Result<()> {
     match a.which {
-        Which::Lifelong(c) => lifelong(&c, "topo-astar,topo-rrt,mpd,tmpd", LifelongConfig::default()),
+        Which::Lifelong(c) => lifelong(&c, &PlannerKind::TABLE_II, LifelongConfig::default()),
         Which::Single(c) => {
             let mut cfg = LifelongConfig::default();
             cfg.trial.waypoints = 1;
-            lifelong(&c, "mpd,tmpd", cfg)
+            lifelong(&c, &PlannerKind::TABLE_I, cfg)
         }
         Which::Ablation(a) => ablation(&a),
     }
@@ -91,14 +91,22 @@ fn progress_bar(label: &str) -> ProgressBar {
     bar
 }
 
-fn spec(c: &Common, default_planners: &str, cfg: LifelongConfig, sampler: Option<SamplerConfig>) -> Result<RunSpec> {
+fn spec(
+    c: &Common,
+    default_planners: &[PlannerKind],
+    cfg: LifelongConfig,
+    sampler: Option<SamplerConfig>,
+) -> Result<RunSpec> {
     if c.trials == 0 {
         bail!("--trials must be at least 1");
     }
     if c.jobs == Some(0) {
         bail!("--jobs must be at least 1");
     }
-    let planners = PlannerKind::parse_list(c.planners.as_deref().unwrap_or(default_planners))?;
+    let planners = match c.planners.as_deref() {
+        Some(list) => PlannerKind::parse_list(list)?,
+        None => default_planners.to_vec(),
+    };
     let model =
         if planners.iter().any(|k| k.uses_model()) { Some(crate::model::load(c.model.as_deref())?) } else { None };
     Ok(RunSpec { cfg, seed: c.seed, trials: c.trials, planners, model, sampler, jobs: c.jobs })
@@ -114,7 +122,7 @@ fn execute(spec: &RunSpec, dir: &Path, label: &str) -> Result<Vec<tmpd_bench::Tr
     Ok(records)
 }
 
-fn lifelong(c: &Common, default_planners: &str, cfg: LifelongConfig) -> Result<()> {
+fn lifelong(c: &Common, default_planners: &[PlannerKind], cfg: LifelongConfig) -> Result<()> {
     let spec = spec(c, default_planners, cfg, None)?;
     let records = execute(&spec, &c.out, "trials")?;
     print!("{}", std::fs::read_to_string(c.out.join("table.md"))?);
@@ -191,11 +199,9 @@ fn ablation(a: &Ablation) -> Result<()> {
         for value in values.split(',').map(str::trim) {
             let sampler = with_field(&SamplerConfig::tmpd(), field, value)?;
             let same = runs.iter().find(|r| r.0 == sampler).map(|r| r.1.clone());
-            let mut planners = c.planners.clone();
-            planners.get_or_insert_with(|| "tmpd".into());
             let spec = spec(
-                &Common { planners, out: c.out.clone(), model: c.model.clone(), ..*c },
-                "tmpd",
+                &Common { planners: c.planners.clone(), out: c.out.clone(), model: c.model.clone(), ..*c },
+                &[PlannerKind::Tmpd],
                 LifelongConfig::default(),
                 Some(sampler.clone()),
             )?;

@@ -10,7 +10,7 @@ use tmpd_diffusion::{PlannerKind, Prior};
 use tmpd_geom::Vec2;
 use tmpd_io::{read_path, read_scene};
 use tmpd_plan::{PlanRequest, StopCondition};
-use tmpd_topo::{DEFAULT_THRESHOLD, FreeSpace, PATH_TOLERANCE, TetherState};
+use tmpd_topo::{FreeSpace, PATH_TOLERANCE, TetherState, Veto};
 
 /// Topo-A*'s closed-set key on the command line.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -143,7 +143,7 @@ pub fn run(a: Args) -> Result<()> {
         "planner": planner.name(),
         "path": out.path.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
         "time_s": out.stats.time_s,
-        "tangle_free": max_abs_winding < DEFAULT_THRESHOLD,
+        "tangle_free": Veto::default().allows(after.winding()),
         "max_abs_winding": max_abs_winding,
         "stats": out.stats,
     });

@@ -4,7 +4,7 @@ use anyhow::{Context, Result};
 use serde_json::json;
 use std::sync::Arc;
 use tmpd_geom::polyline_length;
-use tmpd_topo::{Barrier, DEFAULT_THRESHOLD, FreeSpace, TetherState, max_abs, winding_vector};
+use tmpd_topo::{Barrier, DEFAULT_THRESHOLD, FreeSpace, TetherState, is_tangled, max_abs, winding_vector};
 
 /// Arguments of `tmpd topo`.
 #[derive(clap::Args)]
@@ -32,7 +32,7 @@ pub fn run(a: Args) -> Result<()> {
         "taut_length": polyline_length(&taut),
         "taut_winding": taut_winding,
         "max_abs_winding": max_abs_winding,
-        "tangled": max_abs_winding >= a.threshold,
+        "tangled": is_tangled(&taut_winding, a.threshold),
         "energy": Barrier::default().energy(&winding),
         "path_length": polyline_length(&path),
     });

@@ -59,7 +59,9 @@ fn read_checkpoint(dir: &Path) -> Result<Option<Checkpoint>> {
     let p = dir.join("checkpoint.json");
     match std::fs::read_to_string(&p) {
         Ok(t) => Ok(Some(serde_json::from_str(&t).with_context(|| format!("corrupt {}", p.display()))?)),
-        Err(_) => Ok(None),
+        // No checkpoint: a fresh run. Any other failure must not silently restart training.
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(e).with_context(|| format!("cannot read {}", p.display())),
     }
 }
 
