@@ -68,15 +68,29 @@ fn arc(r: f64, a0: f64, a1: f64) -> Vec<Vec2> {
     (0..=n).map(|k| a0 + (a1 - a0) * k as f64 / n as f64).map(|a| Vec2::new(r * a.cos(), r * a.sin())).collect()
 }
 
+/// A tether wound ¾ turn counter-clockwise around a post, and a goal whose straight way winds it
+/// on to 1.03 turns, past W_th.
+struct Wound {
+    scene: Scene,
+    history: Vec<Vec2>,
+    tether: TetherState,
+    goal: Vec2,
+}
+
+fn wound() -> Wound {
+    let scene = scene(vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)]);
+    let history = arc(0.4, PI, 2.5 * PI);
+    let tether = TetherState::from_path(Arc::new(FreeSpace::new(&scene).unwrap()), &history).unwrap();
+    let goal = Vec2::new(0.8 * (190f64.to_radians()).cos(), 0.8 * (190f64.to_radians()).sin());
+    Wound { scene, history, tether, goal }
+}
+
 #[test]
 fn when_every_candidate_tangles_tmpd_unwinds_by_retracing_its_history() {
     // The tether has wound ¾ turn counter-clockwise around the post; the straight way on to the
     // goal winds it on to 1.03 turns, past W_th: the first batch (all that line) fails the veto.
-    let s = scene(vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)]);
-    let history = arc(0.4, PI, 2.5 * PI);
+    let Wound { scene: s, history, tether, goal } = wound();
     let robot = *history.last().unwrap();
-    let tether = TetherState::from_path(Arc::new(FreeSpace::new(&s).unwrap()), &history).unwrap();
-    let goal = Vec2::new(0.8 * (190f64.to_radians()).cos(), 0.8 * (190f64.to_radians()).sin());
     let req = request(&s, robot, goal, Some(&tether));
     let stop = StopCondition::default();
 
@@ -108,11 +122,8 @@ fn when_every_candidate_tangles_tmpd_unwinds_by_retracing_its_history() {
 fn a_stop_condition_ends_tmpd_between_batches_with_its_best_candidate() {
     // The same wound tether without unwinding: every batch tangles. A budget of two batches ends
     // the call after the second with the back-end's best-scored (tangling) candidate as `best`.
-    let s = scene(vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)]);
-    let history = arc(0.4, PI, 2.5 * PI);
+    let Wound { scene: s, history, tether, goal } = wound();
     let robot = *history.last().unwrap();
-    let tether = TetherState::from_path(Arc::new(FreeSpace::new(&s).unwrap()), &history).unwrap();
-    let goal = Vec2::new(0.8 * (190f64.to_radians()).cos(), 0.8 * (190f64.to_radians()).sin());
     let req = request(&s, robot, goal, Some(&tether));
     let mut plain = TmpdPlanner::new(straight());
     plain.cfg.unwind = false;
