@@ -10,7 +10,7 @@ use std::sync::Arc;
 use tmpd_diffusion::PlannerKind;
 use tmpd_geom::{Scene, SceneGenConfig, TrialConfig, Vec2, base_map, derive_seed, random_scene, sample_trial};
 use tmpd_plan::{PlanRequest, Planner, StopCondition};
-use tmpd_topo::{Barrier, DEFAULT_THRESHOLD, FreeSpace, TetherState};
+use tmpd_topo::{Barrier, DEFAULT_THRESHOLD, FreeSpace, TetherState, Veto, max_abs_winding_along};
 
 /// How trials are made and judged; the defaults are the paper's.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -69,6 +69,15 @@ pub struct StepRecord {
     pub tangle_free: bool,
     /// Its `max |W|`.
     pub max_abs_winding: f64,
+    /// History ∪ every prefix of the path stayed below `W_th` too (issue 16: the paper checks
+    /// only the end of a step). False in records written before this field.
+    #[serde(default)]
+    pub tangle_free_along: bool,
+    /// `max |W_hist + W_prefix|` over the prefixes of the path, with the history before the step
+    /// ([`max_abs_winding_along`]); the history's `max |W|` for a step that did not move. Absent
+    /// in records written before this field.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_abs_winding_along: Option<f64>,
     /// Why planning or execution failed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
@@ -98,6 +107,10 @@ pub struct TrialRecord {
     pub reach: bool,
     /// Reached, and the tether never tangled.
     pub tangle_free: bool,
+    /// Reached, and the tether never tangled at any instant: every step `tangle_free_along`.
+    /// False in records written before this field.
+    #[serde(default)]
+    pub tangle_free_along: bool,
     /// `J_topo` of the final taut tether.
     pub topo_energy: f64,
 }
@@ -125,6 +138,7 @@ pub fn run_trial<P: Planner + ?Sized>(
     let space = Arc::new(FreeSpace::new(&scene)?);
     let mut tether = TetherState::new(space, anchor)?;
     let radius = kind.benchmark_robot_radius();
+    let (veto, centers) = (Veto::new(cfg.threshold), tether.space().centers().to_vec());
     let mut steps = Vec::new();
     let mut position = anchor;
     for (k, &goal) in waypoints.iter().enumerate() {
@@ -144,6 +158,9 @@ pub fn run_trial<P: Planner + ?Sized>(
                     collision_free: true,
                     tangle_free,
                     max_abs_winding,
+                    // The robot did not move: the tether stays as it was.
+                    tangle_free_along: tangle_free,
+                    max_abs_winding_along: Some(max_abs_winding),
                     error: Some(e.to_string()),
                 });
                 break;
@@ -153,6 +170,7 @@ pub fn run_trial<P: Planner + ?Sized>(
         let ends =
             path.first().is_some_and(|p| p.dist(position) < 1e-6) && path.last().is_some_and(|p| p.dist(goal) < 1e-6);
         let collision_free = scene.check_path(&path, radius, 1e-9).is_ok();
+        let along = max_abs_winding_along(tether.winding(), &path, &centers);
         let executed = tether.extend(&path[1.min(path.len())..]);
         let (tangle_free, max_abs_winding) = (!tether.is_tangled(cfg.threshold), tether.max_abs_winding());
         let error = executed.as_ref().err().map(|e| format!("cannot execute the path: {e}"));
@@ -164,6 +182,9 @@ pub fn run_trial<P: Planner + ?Sized>(
             collision_free,
             tangle_free,
             max_abs_winding,
+            // Also below at the end: the taut tether's winding is the sum's, up to rounding.
+            tangle_free_along: tangle_free && veto.allows(&[along]),
+            max_abs_winding_along: Some(along),
             error,
         });
         if failed {
@@ -173,6 +194,7 @@ pub fn run_trial<P: Planner + ?Sized>(
     }
     let reach = steps.len() == waypoints.len() && steps.iter().all(|s| s.reached && s.collision_free);
     let tangle_free = reach && steps.iter().all(|s| s.tangle_free);
+    let tangle_free_along = reach && steps.iter().all(|s| s.tangle_free_along);
     Ok(TrialRecord {
         trial: i,
         planner: kind,
@@ -184,6 +206,7 @@ pub fn run_trial<P: Planner + ?Sized>(
         steps,
         reach,
         tangle_free,
+        tangle_free_along,
         topo_energy: cfg.barrier.energy(tether.winding()),
     })
 }

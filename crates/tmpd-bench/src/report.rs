@@ -56,6 +56,9 @@ pub struct PlannerSummary {
     pub reach: f64,
     /// Fraction of trials that reached every waypoint and never tangled.
     pub tangle_free: f64,
+    /// Fraction of trials that reached every waypoint and never tangled at any instant (every
+    /// vertex of every step, issue 16).
+    pub tangle_free_along: f64,
     /// Planning time per step (every attempted step).
     pub time_s: MeanStdMedian,
     /// `J_topo` of the final taut tether, over the reached trials.
@@ -84,6 +87,7 @@ pub fn summarize(records: &[&TrialRecord], smoothness_points: usize) -> PlannerS
         trials: n,
         reach: frac(reached.len()),
         tangle_free: frac(records.iter().filter(|r| r.tangle_free).count()),
+        tangle_free_along: frac(records.iter().filter(|r| r.tangle_free_along).count()),
         time_s: with_median(&times),
         topo_energy: mean_std(&energies),
         path_length: mean_std(&lengths),
@@ -110,16 +114,17 @@ fn pct(x: f64) -> String {
 /// Table II's layout (Table I's too, with the tangle-free column meaning "never tangled").
 pub fn table_md(summaries: &BTreeMap<&'static str, PlannerSummary>) -> String {
     let mut s = String::from(
-        "| Method | Trials | Collision-free reach | Tangle-free | Time/step (s) | Median time (s) | Topo-energy | Path length | Smoothness |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| Method | Trials | Collision-free reach | Tangle-free | Tangle-free (along) | Time/step (s) | Median time (s) | Topo-energy | Path length | Smoothness |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for k in PlannerKind::ALL {
         if let Some(m) = summaries.get(k.name()) {
             s += &format!(
-                "| {} | {} | {} | {} | {:.2} ± {:.2} | {:.3} | {:.2} ± {:.2} | {:.3} ± {:.2} | {:.1} ± {:.1} |\n",
+                "| {} | {} | {} | {} | {} | {:.2} ± {:.2} | {:.3} | {:.2} ± {:.2} | {:.3} ± {:.2} | {:.1} ± {:.1} |\n",
                 k.label(),
                 m.trials,
                 pct(m.reach),
                 pct(m.tangle_free),
+                pct(m.tangle_free_along),
                 m.time_s.mean,
                 m.time_s.std,
                 m.time_s.median,

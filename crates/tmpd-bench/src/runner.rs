@@ -12,6 +12,7 @@ use tmpd_diffusion::PlannerKind;
 use tmpd_diffusion::{DiffusionModel, Prior, SamplerConfig};
 use tmpd_io::{Journal, write_text_atomic};
 use tmpd_plan::Planner;
+use tmpd_topo::VetoMode;
 
 /// What to run.
 pub struct RunSpec {
@@ -27,6 +28,9 @@ pub struct RunSpec {
     pub model: Option<Arc<DiffusionModel>>,
     /// Replaces the diffusion planners' sampling schedule.
     pub sampler: Option<SamplerConfig>,
+    /// When the tethered planners check the veto (default: at the end, the paper's); both rates
+    /// are reported either way.
+    pub veto: VetoMode,
     /// Trials run at once: `None` runs the classical planners' trials on all threads and the
     /// diffusion planners' one at a time (each uses every core, as the timing targets assume).
     pub jobs: Option<usize>,
@@ -35,10 +39,11 @@ pub struct RunSpec {
 impl RunSpec {
     /// Builds planner `k` from the registry, with the run's sampler for the diffusion planners.
     pub fn planner(&self, k: PlannerKind) -> Result<Box<dyn Planner + Send>> {
-        let overrides = match (&self.sampler, k.uses_model()) {
+        let mut overrides = match (&self.sampler, k.uses_model()) {
             (Some(s), true) => json!({ "sampler": s }),
             _ => serde_json::Value::Null,
         };
+        k.add_veto_mode(&mut overrides, self.veto);
         let model = self.model.clone().map(|m| m as Arc<dyn Prior>);
         Ok(k.build(model, &overrides)?)
     }
@@ -134,6 +139,7 @@ pub fn write_results(spec: &RunSpec, dir: &Path, records: &[TrialRecord]) -> Res
         "definitions": {
             "reach": "fraction of trials in which every step's path reached its goal and kept the planner's robot radius clear of every obstacle (exact segment test)",
             "tangle_free": "fraction of trials that reached every goal and whose taut tether (of the whole executed history) stayed below W_th after every step",
+            "tangle_free_along": "fraction of trials that reached every goal and whose tether stayed below W_th at every instant: max |W_hist + W_prefix| over every vertex of every step (exact: the winding of a straight segment moves monotonically); 0 for records written before the field",
             "time_s": "wall-clock planning time per step, every attempted step",
             "topo_energy": "J_topo = sum over obstacles of Phi(|W|) of the final taut tether, over reached trials",
             "path_length": "Euclidean length of one step's path, over the steps of reached trials",

@@ -7,7 +7,17 @@ use tmpd_bench::{LifelongConfig, PlannerKind, RunSpec, run};
 use tmpd_geom::{Vec2, resample_polyline};
 
 fn step(path: Vec<[f64; 2]>, time_s: f64, reached: bool, tangle_free: bool) -> StepRecord {
-    StepRecord { path, time_s, reached, collision_free: true, tangle_free, max_abs_winding: 0.1, error: None }
+    StepRecord {
+        path,
+        time_s,
+        reached,
+        collision_free: true,
+        tangle_free,
+        max_abs_winding: 0.1,
+        tangle_free_along: tangle_free,
+        max_abs_winding_along: Some(0.1),
+        error: None,
+    }
 }
 
 fn record(trial: usize, steps: Vec<StepRecord>, reach: bool, tangle_free: bool, topo_energy: f64) -> TrialRecord {
@@ -22,8 +32,24 @@ fn record(trial: usize, steps: Vec<StepRecord>, reach: bool, tangle_free: bool, 
         steps,
         reach,
         tangle_free,
+        tangle_free_along: tangle_free,
         topo_energy,
     }
+}
+
+#[test]
+fn records_written_before_the_along_fields_still_load() {
+    let rec = record(0, vec![step(vec![[0.0, 0.0], [1.0, 0.0]], 1.0, true, true)], true, true, 2.0);
+    let mut v = serde_json::to_value(&rec).unwrap();
+    v.as_object_mut().unwrap().remove("tangle_free_along");
+    for s in v["steps"].as_array_mut().unwrap() {
+        let s = s.as_object_mut().unwrap();
+        assert!(s.remove("tangle_free_along").is_some() && s.remove("max_abs_winding_along").is_some());
+    }
+    let old: TrialRecord = serde_json::from_str(&v.to_string()).unwrap();
+    assert!(old.tangle_free && !old.tangle_free_along, "not known to be tangle-free along: counted as not");
+    assert_eq!((old.steps[0].tangle_free_along, old.steps[0].max_abs_winding_along), (false, None));
+    assert_eq!(old.steps[0].path, rec.steps[0].path);
 }
 
 #[test]
@@ -37,6 +63,11 @@ fn metrics_follow_their_definitions() {
     assert_eq!(m.trials, 3);
     assert!((m.reach - 2.0 / 3.0).abs() < 1e-12);
     assert!((m.tangle_free - 1.0 / 3.0).abs() < 1e-12);
+    assert!((m.tangle_free_along - 1.0 / 3.0).abs() < 1e-12);
+    // A trial that tangled only in the middle of a step counts at the end, not along.
+    let mid = TrialRecord { tangle_free_along: false, ..a.clone() };
+    let m_mid = summarize(&[&mid, &b, &c], 64);
+    assert_eq!((m_mid.tangle_free, m_mid.tangle_free_along), (m.tangle_free, 0.0));
     assert!((m.time_s.mean - 4.0).abs() < 1e-12 && (m.time_s.median - 2.5).abs() < 1e-12, "{:?}", m.time_s);
     assert!((m.topo_energy.mean - 3.0).abs() < 1e-12 && (m.topo_energy.std - 1.0).abs() < 1e-12);
     // Steps of reached trials only: lengths 1, 2, 1.
@@ -62,6 +93,7 @@ fn spec(trials: usize) -> RunSpec {
         model: None,
         sampler: None,
         jobs: Some(2),
+        veto: tmpd_topo::VetoMode::End,
     }
 }
 

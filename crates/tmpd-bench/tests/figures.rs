@@ -17,6 +17,8 @@ fn step(path: Vec<[f64; 2]>) -> StepRecord {
         collision_free: true,
         tangle_free: true,
         max_abs_winding: 0.0,
+        tangle_free_along: true,
+        max_abs_winding_along: Some(0.0),
         error: (!planned).then(|| "no path".to_string()),
     }
 }
@@ -33,6 +35,7 @@ fn record(trial: usize, planner: PlannerKind, steps: Vec<StepRecord>) -> TrialRe
         steps,
         reach: false,
         tangle_free: false,
+        tangle_free_along: false,
         topo_energy: 0.0,
     }
 }

@@ -11,7 +11,10 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::sync::Arc;
-use tmpd_plan::{Planner, RrtConnect, RrtConnectConfig, TopoAstar, TopoAstarConfig, TopoRrt, TopoRrtConfig};
+use tmpd_plan::{
+    Planner, RrtConnect, RrtConnectConfig, TopoAstar, TopoAstarConfig, TopoRrt, TopoRrtConfig, TopoVg, TopoVgConfig,
+};
+use tmpd_topo::VetoMode;
 
 /// A planner of the registry.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -27,6 +30,8 @@ pub enum PlannerKind {
     Tmpd,
     /// Tether-blind bidirectional RRT (a reference point, not in the paper's tables).
     RrtConnect,
+    /// The shortest tangle-free path on the tangent graph (ours: the benchmark's ground truth).
+    TopoVg,
 }
 
 impl std::fmt::Display for PlannerKind {
@@ -64,8 +69,14 @@ fn merge(base: &mut Value, patch: &Value) {
 
 impl PlannerKind {
     /// All of them, in table order.
-    pub const ALL: [PlannerKind; 5] =
-        [PlannerKind::TopoRrt, PlannerKind::TopoAstar, PlannerKind::Mpd, PlannerKind::Tmpd, PlannerKind::RrtConnect];
+    pub const ALL: [PlannerKind; 6] = [
+        PlannerKind::TopoRrt,
+        PlannerKind::TopoAstar,
+        PlannerKind::Mpd,
+        PlannerKind::Tmpd,
+        PlannerKind::RrtConnect,
+        PlannerKind::TopoVg,
+    ];
     /// The planners of the paper's Table II (lifelong navigation).
     pub const TABLE_II: [PlannerKind; 4] =
         [PlannerKind::TopoAstar, PlannerKind::TopoRrt, PlannerKind::Mpd, PlannerKind::Tmpd];
@@ -80,6 +91,7 @@ impl PlannerKind {
             PlannerKind::Mpd => "mpd",
             PlannerKind::Tmpd => "tmpd",
             PlannerKind::RrtConnect => "rrt-connect",
+            PlannerKind::TopoVg => "topo-vg",
         }
     }
 
@@ -91,6 +103,7 @@ impl PlannerKind {
             PlannerKind::Mpd => "MPD",
             PlannerKind::Tmpd => "TMPD",
             PlannerKind::RrtConnect => "RRTConnect",
+            PlannerKind::TopoVg => "Topo-VG",
         }
     }
 
@@ -122,7 +135,7 @@ impl PlannerKind {
 
     /// Whether it keeps the tether below the tangle threshold (prunes or vetoes tangled paths).
     pub fn is_tether_aware(self) -> bool {
-        matches!(self, PlannerKind::TopoAstar | PlannerKind::TopoRrt | PlannerKind::Tmpd)
+        matches!(self, PlannerKind::TopoAstar | PlannerKind::TopoRrt | PlannerKind::Tmpd | PlannerKind::TopoVg)
     }
 
     /// The robot radius the benchmark plans and checks this planner at: 0.05, except the paper's
@@ -132,12 +145,28 @@ impl PlannerKind {
         if self == PlannerKind::TopoAstar { 0.02 } else { 0.05 }
     }
 
+    /// Adds to `overrides` (see [`PlannerKind::build`]) the setting that makes it check the veto in
+    /// `mode` (issue 16), wherever its config keeps it; nothing for the planners with no veto
+    /// (MPD, RRTConnect) and for Topo-VG, which prunes every state it makes (`along` exactly).
+    /// Overrides that are not an object are left for [`PlannerKind::build`] to refuse.
+    pub fn add_veto_mode(self, overrides: &mut Value, mode: VetoMode) {
+        let patch = match self {
+            PlannerKind::TopoAstar | PlannerKind::TopoRrt | PlannerKind::TopoVg => serde_json::json!({ "veto": mode }),
+            PlannerKind::Tmpd => serde_json::json!({ "backend": { "veto": mode } }),
+            PlannerKind::Mpd | PlannerKind::RrtConnect => return,
+        };
+        if overrides.is_null() || overrides.is_object() {
+            merge(overrides, &patch);
+        }
+    }
+
     /// Its default settings, as JSON.
     pub fn default_settings(self) -> Value {
         let v = match self {
             PlannerKind::TopoAstar => serde_json::to_value(TopoAstarConfig::default()),
             PlannerKind::TopoRrt => serde_json::to_value(TopoRrtConfig::default()),
             PlannerKind::RrtConnect => serde_json::to_value(RrtConnectConfig::default()),
+            PlannerKind::TopoVg => serde_json::to_value(TopoVgConfig::default()),
             PlannerKind::Mpd => serde_json::to_value(MpdConfig::default()),
             PlannerKind::Tmpd => serde_json::to_value(TmpdConfig::default()),
         };
@@ -167,6 +196,7 @@ impl PlannerKind {
             PlannerKind::TopoAstar => Box::new(TopoAstar::new(self.config(overrides)?)),
             PlannerKind::TopoRrt => Box::new(TopoRrt { cfg: self.config(overrides)? }),
             PlannerKind::RrtConnect => Box::new(RrtConnect { cfg: self.config(overrides)? }),
+            PlannerKind::TopoVg => Box::new(TopoVg::new(self.config(overrides)?)),
             PlannerKind::Mpd => {
                 let cfg = self.config(overrides)?;
                 Box::new(MpdPlanner { cfg, ..MpdPlanner::new(model()?) })
@@ -227,6 +257,28 @@ mod tests {
         let key = serde_json::json!({"key": {"kind": "winding", "tolerance": 0.1}});
         let cfg: Option<TopoAstarConfig> = PlannerKind::TopoAstar.config(&key).ok();
         assert_eq!(cfg.map(|c| c.key), Some(tmpd_topo::ClassKey::Winding { tolerance: 0.1 }));
+    }
+
+    #[test]
+    fn the_veto_mode_reaches_every_tethered_planner_that_has_one() {
+        let prior: Arc<dyn Prior> = Arc::new(crate::ScriptedPrior::straight(16));
+        for k in [PlannerKind::TopoAstar, PlannerKind::TopoRrt, PlannerKind::TopoVg, PlannerKind::Tmpd] {
+            let mut v = Value::Null;
+            k.add_veto_mode(&mut v, VetoMode::Along);
+            let settings = k.build(Some(prior.clone()), &v).map(|p| p.settings()).unwrap_or_default();
+            let mode = if k == PlannerKind::Tmpd { &settings["backend"]["veto"] } else { &settings["veto"] };
+            assert_eq!(mode, "along", "{k}");
+            let default = k.default_settings();
+            let mode = if k == PlannerKind::Tmpd { &default["backend"]["veto"] } else { &default["veto"] };
+            assert_eq!(mode, "end", "{k}: the paper's by default");
+        }
+        // Other settings stay; a planner without a veto gets nothing.
+        let mut v = serde_json::json!({"backend": {"length_weight": 2.0}});
+        PlannerKind::Tmpd.add_veto_mode(&mut v, VetoMode::Along);
+        assert_eq!(v, serde_json::json!({"backend": {"length_weight": 2.0, "veto": "along"}}));
+        let mut v = Value::Null;
+        PlannerKind::Mpd.add_veto_mode(&mut v, VetoMode::Along);
+        assert!(v.is_null());
     }
 
     #[test]

@@ -15,7 +15,7 @@ use tmpd_topo::{FreeSpace, TetherState};
 fn main() {
     let trials: usize = std::env::args().skip(1).find_map(|a| a.parse().ok()).unwrap_or(20);
     let base = base_map("dense2d").expect("embedded map");
-    for kind in [PlannerKind::TopoAstar, PlannerKind::TopoRrt, PlannerKind::RrtConnect] {
+    for kind in [PlannerKind::TopoVg, PlannerKind::TopoAstar, PlannerKind::TopoRrt, PlannerKind::RrtConnect] {
         let mut planner = kind.build(None, &serde_json::Value::Null).expect("a classical planner");
         let radius = kind.benchmark_robot_radius();
         let (mut times, mut fails, mut tangled) = (Vec::new(), 0, 0);

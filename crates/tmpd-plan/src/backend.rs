@@ -2,13 +2,15 @@
 //! group the candidates into homotopy classes, score each class by
 //! `J_total = J_topo(hist ∪ τ) + λ·J_len(τ)`, sort, then lazily extend the tether by each class in
 //! that order and return the first whose taut tether passes the veto `max |W| < W_th`; when none
-//! passes, the best-scored one (the paper's fallback).
+//! passes, the best-scored one (the paper's fallback). Under [`VetoMode::Along`] (ours, issue 16) a
+//! candidate passes only if history ∪ every prefix of it does too: the paper's check at the end
+//! lets a step wind an obstacle past the threshold and back.
 
 use crate::PlanError;
 use serde::{Deserialize, Serialize};
 use tmpd_geom::{Vec2, polyline_length};
 use tmpd_topo::{
-    Barrier, ClassKey, DEFAULT_THRESHOLD, HomotopyKey, TetherState, Veto, same_winding_class, winding_vector,
+    Barrier, ClassKey, DEFAULT_THRESHOLD, HomotopyKey, TetherState, Veto, VetoMode, same_winding_class, winding_vector,
 };
 
 /// Back-end settings; the defaults are the paper's, except the class key: exact by default (ours),
@@ -24,6 +26,8 @@ pub struct BackendConfig {
     pub threshold: f64,
     /// How candidates are grouped (default exact; the reference code: winding vectors within 0.3).
     pub class_key: ClassKey,
+    /// When the veto is checked: at the end (the paper's), or also at every prefix (`along`).
+    pub veto: VetoMode,
 }
 
 impl Default for BackendConfig {
@@ -34,6 +38,7 @@ impl Default for BackendConfig {
             barrier: Barrier::default(),
             threshold: DEFAULT_THRESHOLD,
             class_key: ClassKey::Exact,
+            veto: VetoMode::End,
         }
     }
 }
@@ -62,7 +67,7 @@ pub struct Selection {
     pub classes: Vec<ClassScore>,
     /// How many taut tethers were computed (lazy evaluation).
     pub evaluated: usize,
-    /// Whether the chosen one passed the veto (false: the fallback).
+    /// Whether the chosen one passed the veto, in the configured mode (false: the fallback).
     pub tangle_free: bool,
     /// `max |W|` of the taut tether of history ∪ chosen candidate.
     pub max_abs_winding: f64,
@@ -133,7 +138,8 @@ pub fn select(
         next.extend(&candidates[class.candidate][1..])?;
         let w = next.max_abs_winding();
         first_winding.get_or_insert(w);
-        if veto.allows(next.winding()) {
+        let along = || veto.allows_along(tether.winding(), &candidates[class.candidate], centers);
+        if veto.allows(next.winding()) && (cfg.veto == VetoMode::End || along()) {
             let candidate = class.candidate;
             return Ok(Some(Selection {
                 candidate,

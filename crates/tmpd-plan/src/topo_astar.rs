@@ -13,7 +13,9 @@ use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 use std::sync::Arc;
 use tmpd_geom::Vec2;
-use tmpd_topo::{ClassKey, DEFAULT_THRESHOLD, FreeSpace, SleeveArena, Veto, angle_turns, cut_crossing, winding_cell};
+use tmpd_topo::{
+    ClassKey, DEFAULT_THRESHOLD, FreeSpace, SleeveArena, Veto, VetoMode, angle_turns, cut_crossing, winding_cell,
+};
 
 /// Topo-A* parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -26,11 +28,16 @@ pub struct TopoAstarConfig {
     pub key: ClassKey,
     /// Tangle threshold `W_th`.
     pub threshold: f64,
+    /// When the veto is checked. Every state is checked as it is generated, which is
+    /// [`VetoMode::Along`] exactly (vertex checks are exact: [`tmpd_topo::max_abs_winding_along`]);
+    /// `end` prunes the same way (today's planner, stricter than the paper's end check), so both
+    /// give the same paths.
+    pub veto: VetoMode,
 }
 
 impl Default for TopoAstarConfig {
     fn default() -> Self {
-        Self { resolution: 0.01, key: ClassKey::Exact, threshold: DEFAULT_THRESHOLD }
+        Self { resolution: 0.01, key: ClassKey::Exact, threshold: DEFAULT_THRESHOLD, veto: VetoMode::End }
     }
 }
 

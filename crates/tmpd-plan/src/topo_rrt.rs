@@ -11,7 +11,7 @@ use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopConditi
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 use tmpd_geom::Vec2;
-use tmpd_topo::{DEFAULT_THRESHOLD, Veto, add_segment_winding};
+use tmpd_topo::{DEFAULT_THRESHOLD, Veto, VetoMode, add_segment_winding};
 
 /// Topo-RRT parameters; defaults from the paper and its code.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -27,11 +27,23 @@ pub struct TopoRrtConfig {
     pub restarts: usize,
     /// Tangle threshold `W_th`.
     pub threshold: f64,
+    /// When the veto is checked. Every node of the tree is checked as it is added, which is
+    /// [`VetoMode::Along`] exactly (vertex checks are exact: [`tmpd_topo::max_abs_winding_along`]);
+    /// `end` prunes the same way (today's planner, stricter than the paper's end check), so both
+    /// give the same paths.
+    pub veto: VetoMode,
 }
 
 impl Default for TopoRrtConfig {
     fn default() -> Self {
-        Self { step: 0.05, goal_bias: 0.1, iterations: 50_000, restarts: 20, threshold: DEFAULT_THRESHOLD }
+        Self {
+            step: 0.05,
+            goal_bias: 0.1,
+            iterations: 50_000,
+            restarts: 20,
+            threshold: DEFAULT_THRESHOLD,
+            veto: VetoMode::End,
+        }
     }
 }
 

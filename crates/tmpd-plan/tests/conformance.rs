@@ -1,8 +1,8 @@
 //! One conformance suite for every planner of the registry, on the same fixed-seed random
 //! benchmark scenes and trials (`random_scene` + `sample_trial`, seeds 0–2): a found path runs
 //! from the start to the goal and is collision-free at the requested radius (exact segment tests);
-//! a planner's tangle verdict equals the taut tether's; Topo-A* and Topo-RRT never tangle (TMPD
-//! may return its flagged fallback); bad requests and bad settings give typed errors; stop
+//! a planner's tangle verdict equals the taut tether's; Topo-A*, Topo-RRT and Topo-VG never tangle
+//! (TMPD may return its flagged fallback); bad requests and bad settings give typed errors; stop
 //! conditions (time and iterations) end the call; the same seed gives the same path.
 //!
 //! MPD and TMPD run on a [`ScriptedPrior`]: for a registered start/goal pair it predicts the noise
@@ -103,7 +103,7 @@ fn check_outcome(k: PlannerKind, req: &PlanRequest, out: &tmpd_plan::PlanOutcome
     if k.is_tether_aware() {
         assert!(out.tangle_free.is_some(), "{k}: a tether-aware planner states its verdict");
     }
-    if matches!(k, PlannerKind::TopoAstar | PlannerKind::TopoRrt) {
+    if matches!(k, PlannerKind::TopoAstar | PlannerKind::TopoRrt | PlannerKind::TopoVg) {
         assert!(verdict, "{k} tangled the tether: {}", after.max_abs_winding());
     }
 }

@@ -1,7 +1,8 @@
 //! # tmpd-topo — winding numbers, exact homotopy and the taut tether
 //!
 //! - [`winding_number`] / [`winding_vector`]: the paper's fractional winding number (Eq. 1).
-//! - [`Barrier`], [`Veto`]: topological energy `J_topo = Σ Φ(|W|)` and the tangle-free constraint.
+//! - [`Barrier`], [`Veto`]: topological energy `J_topo = Σ Φ(|W|)` and the tangle-free constraint,
+//!   checked at the end of a path or, [`VetoMode::Along`], at every instant ([`max_abs_winding_along`]).
 //! - [`FreeSpace`]: a scene's free space triangulated once; [`FreeSpace::homotopy_key`] gives a
 //!   path's exact homotopy class ([`HomotopyKey`], a reduced crossing word over triangle edges).
 //! - [`TetherState`]: anchor + executed history, updated incrementally; its [`TetherState::taut`]
@@ -19,7 +20,7 @@ mod tether;
 mod winding;
 
 pub use class::{ClassKey, same_winding_class, winding_cell};
-pub use energy::{Barrier, DEFAULT_THRESHOLD, Veto, is_tangled};
+pub use energy::{Barrier, DEFAULT_THRESHOLD, Veto, VetoMode, is_tangled, max_abs_winding_along};
 pub use error::TopoError;
 pub use freespace::{FreeSpace, FreeSpaceConfig, HomotopyKey, PATH_TOLERANCE};
 pub use sleeve::SleeveArena;

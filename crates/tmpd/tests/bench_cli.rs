@@ -20,6 +20,7 @@ fn lifelong_bench_writes_its_contract_files_and_figures() {
     // The planners' effective settings are recorded.
     assert_eq!(results["config"]["settings"]["rrt-connect"]["max_extension"], 0.3);
     assert!(results["config"]["settings"]["topo-rrt"].is_object());
+    assert_eq!(results["config"]["settings"]["topo-rrt"]["veto"], "end", "the paper's veto by default");
     // ... with the robot radius the benchmark plans and checks each at.
     for name in ["topo-rrt", "rrt-connect"] {
         assert_eq!(results["config"]["settings"][name]["robot_radius"], 0.05, "{name}");
@@ -52,6 +53,15 @@ fn lifelong_bench_writes_its_contract_files_and_figures() {
             .filter(|l| l["reach"] == true && l["steps"].as_array().unwrap().iter().all(|s| s["tangle_free"] == true))
             .count();
         assert_eq!(results["planners"][name]["tangle_free"].as_f64(), Some(untangled as f64 / mine.len() as f64));
+        // ... and at every instant: every step's own along verdict.
+        let along = mine
+            .iter()
+            .filter(|l| {
+                l["reach"] == true && l["steps"].as_array().unwrap().iter().all(|s| s["tangle_free_along"] == true)
+            })
+            .count();
+        assert_eq!(results["planners"][name]["tangle_free_along"].as_f64(), Some(along as f64 / mine.len() as f64));
+        assert!(along <= untangled, "{name}: tangle-free along implies at the end");
     }
     for l in &lines {
         assert_eq!(l["waypoints"].as_array().unwrap().len(), 5);
@@ -60,9 +70,30 @@ fn lifelong_bench_writes_its_contract_files_and_figures() {
             for key in ["path", "time_s", "reached", "collision_free", "tangle_free", "max_abs_winding"] {
                 assert!(!step[key].is_null(), "{key}");
             }
+            // The worst instant of a step is at least its end.
+            let (w, along) =
+                (step["max_abs_winding"].as_f64().unwrap(), step["max_abs_winding_along"].as_f64().unwrap());
+            assert!(along >= w - 1e-9, "{along} < {w}");
+            assert_eq!(step["tangle_free_along"], step["tangle_free"] == true && along < 0.95);
         }
     }
-    assert!(std::fs::read_to_string(out.join("table.md")).unwrap().contains("| Topo-RRT |"));
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert!(table.contains("| Topo-RRT |") && table.contains("| Tangle-free (along) |"));
+    // `--veto along` is recorded; Topo-RRT, which prunes every node, plans the same paths.
+    let along_out = d.join("along");
+    let along_args = ["--planners", "topo-rrt", "--trials", "1", "--veto", "along", "--no-figures", "--out"];
+    ok(&tmpd(&[&LIFELONG[..2], &LIFELONG[6..], &along_args[..], &[&s(&along_out)]].concat()));
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(along_out.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["settings"]["topo-rrt"]["veto"], "along");
+    let first: serde_json::Value =
+        serde_json::from_str(std::fs::read_to_string(along_out.join("trials.jsonl")).unwrap().lines().next().unwrap())
+            .unwrap();
+    let same = lines.iter().find(|l| l["planner"] == "topo-rrt" && l["trial"] == 0).unwrap();
+    assert_eq!(first["steps"].as_array().unwrap().len(), same["steps"].as_array().unwrap().len());
+    for (a, b) in first["steps"].as_array().unwrap().iter().zip(same["steps"].as_array().unwrap()) {
+        assert_eq!(a["path"], b["path"]);
+    }
     assert!(out.join("planners.svg").exists());
     // Rerunning finds every trial done.
     ok(&run());

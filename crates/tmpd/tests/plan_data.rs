@@ -64,7 +64,7 @@ fn plan_prints_the_contract_json_for_every_planner() {
             "3",
         ])
     };
-    for planner in ["rrt-connect", "topo-rrt", "topo-astar"] {
+    for planner in ["rrt-connect", "topo-rrt", "topo-astar", "topo-vg"] {
         let out = run(planner);
         assert!(out.status.success(), "{planner}: {}", String::from_utf8_lossy(&out.stderr));
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -81,6 +81,33 @@ fn plan_prints_the_contract_json_for_every_planner() {
         let again = run(planner);
         let v2: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
         assert_eq!(v["path"], v2["path"], "{planner} is deterministic for a seed");
+        let along = v["max_abs_winding_along"].as_f64().unwrap();
+        assert!(along >= w - 1e-9, "{planner}: the end is one of the instants");
+        assert_eq!(v["tangle_free_along"], along < 0.95 && w < 0.95);
+        if planner == "topo-astar" {
+            // It prunes every state, which is the along check: `--veto along` plans the same path.
+            let along_run = tmpd(&[
+                "plan",
+                "--planner",
+                planner,
+                "--scene",
+                &sc,
+                "--start",
+                &end,
+                "--goal",
+                "0.5,0.05",
+                "--tether",
+                &te,
+                "--seed",
+                "3",
+                "--veto",
+                "along",
+            ]);
+            assert!(along_run.status.success(), "{}", String::from_utf8_lossy(&along_run.stderr));
+            let v3: serde_json::Value = serde_json::from_slice(&along_run.stdout).unwrap();
+            assert_eq!(v["path"], v3["path"]);
+            assert_eq!(v3["tangle_free_along"], true);
+        }
     }
 }
 

@@ -52,6 +52,10 @@ struct Common {
     /// Skip the figures.
     #[arg(long)]
     no_figures: bool,
+    /// When the tethered planners check the veto: `end` (the paper's) or `along` (every instant).
+    /// Both tangle-free rates are reported either way.
+    #[arg(long, value_enum, default_value = "end")]
+    veto: super::VetoArg,
     /// Also drag a simulated cable along every trial's executed steps and report how often it
     /// settles in the tether model's homotopy class (`tether.jsonl`, `results.json` "tether_sim").
     #[arg(long)]
@@ -109,7 +113,7 @@ fn spec(
     };
     let model =
         if planners.iter().any(|k| k.uses_model()) { Some(crate::model::load(c.model.as_deref())?) } else { None };
-    Ok(RunSpec { cfg, seed: c.seed, trials: c.trials, planners, model, sampler, jobs: c.jobs })
+    Ok(RunSpec { cfg, seed: c.seed, trials: c.trials, planners, model, sampler, jobs: c.jobs, veto: c.veto.into() })
 }
 
 fn execute(spec: &RunSpec, dir: &Path, label: &str) -> Result<Vec<tmpd_bench::TrialRecord>> {
@@ -188,7 +192,7 @@ fn ablation(a: &Ablation) -> Result<()> {
     let sweeps: Vec<String> =
         if a.sweep.is_empty() { PAPER_SWEEPS.map(String::from).to_vec() } else { a.sweep.clone() };
     let mut table = String::from(
-        "| Hyperparameter | Value | Trials | Collision-free reach | Tangle-free | Time/step (s) | Median time (s) | Smoothness |\n|---|---|---|---|---|---|---|---|\n",
+        "| Hyperparameter | Value | Trials | Collision-free reach | Tangle-free | Tangle-free (along) | Time/step (s) | Median time (s) | Smoothness |\n|---|---|---|---|---|---|---|---|---|\n",
     );
     // The sweeps share their default value: a setting equal to one already run reuses its trials
     // (same config, same seed: the same run) instead of running them again.
@@ -217,10 +221,11 @@ fn ablation(a: &Ablation) -> Result<()> {
             let all: Vec<&tmpd_bench::TrialRecord> = records.iter().collect();
             let m = report::summarize(&all, spec.cfg.smoothness_points);
             table += &format!(
-                "| {field} | {value} | {} | {:.1} % | {:.1} % | {:.2} ± {:.2} | {:.3} | {:.1} ± {:.1} |\n",
+                "| {field} | {value} | {} | {:.1} % | {:.1} % | {:.1} % | {:.2} ± {:.2} | {:.3} | {:.1} ± {:.1} |\n",
                 m.trials,
                 100.0 * m.reach,
                 100.0 * m.tangle_free,
+                100.0 * m.tangle_free_along,
                 m.time_s.mean,
                 m.time_s.std,
                 m.time_s.median,

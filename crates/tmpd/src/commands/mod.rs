@@ -10,6 +10,24 @@ pub mod tether_sim;
 pub mod topo;
 pub mod train;
 
+/// `--veto end|along`: when the tethered planners check the tangle-free constraint (issue 16).
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum VetoArg {
+    /// On the taut tether once the step is done (the paper's).
+    End,
+    /// At every instant: history ∪ every prefix of the step.
+    Along,
+}
+
+impl From<VetoArg> for tmpd_topo::VetoMode {
+    fn from(v: VetoArg) -> Self {
+        match v {
+            VetoArg::End => tmpd_topo::VetoMode::End,
+            VetoArg::Along => tmpd_topo::VetoMode::Along,
+        }
+    }
+}
+
 /// `--scene SCENE --path PATH`: a scene and an executed path in it (anchor first).
 #[derive(clap::Args)]
 pub struct SceneAndPath {

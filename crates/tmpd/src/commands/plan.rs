@@ -10,7 +10,7 @@ use tmpd_diffusion::{PlannerKind, Prior};
 use tmpd_geom::Vec2;
 use tmpd_io::{read_path, read_scene};
 use tmpd_plan::{PlanRequest, StopCondition};
-use tmpd_topo::{FreeSpace, PATH_TOLERANCE, TetherState, Veto};
+use tmpd_topo::{FreeSpace, PATH_TOLERANCE, TetherState, Veto, max_abs_winding_along};
 
 /// Topo-A*'s closed-set key on the command line.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -22,7 +22,7 @@ pub enum KeyName {
 }
 
 /// The settings the command line gives `planner` (the Topo-A* flags), with `--config` merged
-/// over them.
+/// over them, then `--veto` (where the planner has a veto).
 fn overrides(a: &Args) -> Result<Value> {
     let mut v = json!({});
     if a.planner == PlannerKind::TopoAstar {
@@ -38,6 +38,9 @@ fn overrides(a: &Args) -> Result<Value> {
         for (k, x) in extra {
             v[k] = x;
         }
+    }
+    if let Some(mode) = a.veto {
+        a.planner.add_veto_mode(&mut v, mode.into());
     }
     Ok(v)
 }
@@ -90,6 +93,11 @@ pub struct Args {
     /// default: the shipped model.
     #[arg(long)]
     model: Option<PathBuf>,
+    /// When a tethered planner checks the veto: `end` (the paper's: the taut tether after the
+    /// path) or `along` (every prefix of the path); default: the planner's settings (`end`).
+    /// MPD and RRTConnect have no veto and ignore it.
+    #[arg(long, value_enum)]
+    veto: Option<super::VetoArg>,
     /// The planner's settings as a JSON object merged over its defaults, e.g.
     /// `{"sampler": {"samples": 100}}` for tmpd (field names as in config.json's `settings`).
     #[arg(long)]
@@ -139,12 +147,17 @@ pub fn run(a: Args) -> Result<()> {
     let mut after = tether.clone();
     after.extend(&out.path).context("the planned path")?;
     let max_abs_winding = after.max_abs_winding();
+    let veto = Veto::default();
+    let along = max_abs_winding_along(tether.winding(), &out.path, space.centers());
     let result = json!({
         "planner": planner.name(),
         "path": out.path.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
         "time_s": out.stats.time_s,
-        "tangle_free": Veto::default().allows(after.winding()),
+        "tangle_free": veto.allows(after.winding()),
         "max_abs_winding": max_abs_winding,
+        // At every instant of the path too (issue 16), whatever the planner checked.
+        "tangle_free_along": veto.allows(after.winding()) && veto.allows(&[along]),
+        "max_abs_winding_along": along,
         "stats": out.stats,
     });
     println!("{result}");
