@@ -47,23 +47,11 @@ fn plan_prints_the_contract_json_for_every_planner() {
         format!("{},{}", 0.5 * t.cos(), 0.5 * t.sin())
     };
     let (sc, te) = (s(&scene), s(&tether));
-    let run = |planner: &str| {
-        tmpd(&[
-            "plan",
-            "--planner",
-            planner,
-            "--scene",
-            &sc,
-            "--start",
-            &end,
-            "--goal",
-            "0.5,0.05",
-            "--tether",
-            &te,
-            "--seed",
-            "3",
-        ])
+    let run_with = |planner: &str, extra: &[&str]| {
+        let args = ["plan", "--planner", planner, "--scene", &sc, "--start", &end, "--goal", "0.5,0.05"];
+        tmpd(&[&args[..], &["--tether", &te, "--seed", "3"], extra].concat())
     };
+    let run = |planner: &str| run_with(planner, &[]);
     for planner in ["rrt-connect", "topo-rrt", "topo-astar", "topo-vg"] {
         let out = run(planner);
         assert!(out.status.success(), "{planner}: {}", String::from_utf8_lossy(&out.stderr));
@@ -86,23 +74,7 @@ fn plan_prints_the_contract_json_for_every_planner() {
         assert_eq!(v["tangle_free_along"], along < 0.95 && w < 0.95);
         if planner == "topo-astar" {
             // It prunes every state, which is the along check: `--veto along` plans the same path.
-            let along_run = tmpd(&[
-                "plan",
-                "--planner",
-                planner,
-                "--scene",
-                &sc,
-                "--start",
-                &end,
-                "--goal",
-                "0.5,0.05",
-                "--tether",
-                &te,
-                "--seed",
-                "3",
-                "--veto",
-                "along",
-            ]);
+            let along_run = run_with(planner, &["--veto", "along"]);
             assert!(along_run.status.success(), "{}", String::from_utf8_lossy(&along_run.stderr));
             let v3: serde_json::Value = serde_json::from_slice(&along_run.stdout).unwrap();
             assert_eq!(v["path"], v3["path"]);
