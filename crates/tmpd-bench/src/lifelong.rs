@@ -8,8 +8,10 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use tmpd_diffusion::PlannerKind;
-use tmpd_geom::{Scene, SceneGenConfig, TrialConfig, Vec2, base_map, derive_seed, random_scene, sample_trial};
-use tmpd_plan::{PlanRequest, Planner, StopCondition};
+use tmpd_geom::{
+    Scene, SceneGenConfig, TrialConfig, Vec2, base_map, derive_seed, polyline_length, random_scene, sample_trial,
+};
+use tmpd_plan::{PlanRequest, Planner, StopCondition, TopoVg, TopoVgConfig};
 use tmpd_topo::{Barrier, DEFAULT_THRESHOLD, FreeSpace, TetherState, Veto, max_abs_winding_along};
 
 /// How trials are made and judged; the defaults are the paper's.
@@ -78,6 +80,11 @@ pub struct StepRecord {
     /// in records written before this field.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_abs_winding_along: Option<f64>,
+    /// The ground truth: the length of the shortest tangle-free path (Topo-VG, the paper's end
+    /// veto) from this step's start and tether to its goal, at this planner's robot radius; absent
+    /// for a step that was not planned or where no tangle-free path exists.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub optimal_length: Option<f64>,
     /// Why planning or execution failed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
@@ -139,6 +146,7 @@ pub fn run_trial<P: Planner + ?Sized>(
     let mut tether = TetherState::new(space, anchor)?;
     let radius = kind.benchmark_robot_radius();
     let (veto, centers) = (Veto::new(cfg.threshold), tether.space().centers().to_vec());
+    let mut optimum = TopoVg::new(TopoVgConfig { threshold: cfg.threshold, ..TopoVgConfig::default() });
     let mut steps = Vec::new();
     let mut position = anchor;
     for (k, &goal) in waypoints.iter().enumerate() {
@@ -161,12 +169,17 @@ pub fn run_trial<P: Planner + ?Sized>(
                     // The robot did not move: the tether stays as it was.
                     tangle_free_along: tangle_free,
                     max_abs_winding_along: Some(max_abs_winding),
+                    optimal_length: None,
                     error: Some(e.to_string()),
                 });
                 break;
             }
         };
         observe(k, &*planner, &tether);
+        let optimal_length = optimum
+            .plan(&req, &StopCondition::time(cfg.step_timeout_s), &mut ChaCha8Rng::seed_from_u64(0))
+            .ok()
+            .map(|o| polyline_length(&o.path));
         let ends =
             path.first().is_some_and(|p| p.dist(position) < 1e-6) && path.last().is_some_and(|p| p.dist(goal) < 1e-6);
         let collision_free = scene.check_path(&path, radius, 1e-9).is_ok();
@@ -185,6 +198,7 @@ pub fn run_trial<P: Planner + ?Sized>(
             // Also below at the end: the taut tether's winding is the sum's, up to rounding.
             tangle_free_along: tangle_free && veto.allows(&[along]),
             max_abs_winding_along: Some(along),
+            optimal_length,
             error,
         });
         if failed {

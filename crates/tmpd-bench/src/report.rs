@@ -69,6 +69,33 @@ pub struct PlannerSummary {
     pub smoothness: MeanStd,
     /// Median `max |W|` after the last step, over the reached trials.
     pub final_max_abs_winding_median: f64,
+    /// Each step's length over the optimal tangle-free length from the same start and tether
+    /// (`StepRecord::optimal_length`), over the steps of the reached trials that have one; `None`
+    /// for records without the ground truth.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub length_ratio: Option<MeanMedianP90>,
+}
+
+/// Mean, median and 90th percentile.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct MeanMedianP90 {
+    /// Mean.
+    pub mean: f64,
+    /// Median.
+    pub median: f64,
+    /// 90th percentile (nearest rank).
+    pub p90: f64,
+}
+
+/// [`MeanMedianP90`] of `xs`; `None` when empty.
+fn mean_median_p90(xs: &[f64]) -> Option<MeanMedianP90> {
+    if xs.is_empty() {
+        return None;
+    }
+    let mut s = xs.to_vec();
+    s.sort_by(f64::total_cmp);
+    let rank = |q: f64| s[((q * s.len() as f64).ceil() as usize).clamp(1, s.len()) - 1];
+    Some(MeanMedianP90 { mean: s.iter().sum::<f64>() / s.len() as f64, median: with_median(&s).median, p90: rank(0.9) })
 }
 
 /// Summarises one planner's records.
@@ -82,6 +109,11 @@ pub fn summarize(records: &[&TrialRecord], smoothness_points: usize) -> PlannerS
     let lengths: Vec<f64> = paths.iter().map(|p| polyline_length(p)).collect();
     let smooth: Vec<f64> = paths.iter().map(|p| smoothness(&resample_polyline(p, smoothness_points))).collect();
     let energies: Vec<f64> = reached.iter().map(|r| r.topo_energy).collect();
+    let ratios: Vec<f64> = reached
+        .iter()
+        .flat_map(|r| r.steps.iter())
+        .filter_map(|s| s.optimal_length.filter(|&o| o > 0.0).map(|o| polyline_length(&points(&s.path)) / o))
+        .collect();
     let last_w: Vec<f64> = reached.iter().filter_map(|r| r.steps.last().map(|s| s.max_abs_winding)).collect();
     PlannerSummary {
         trials: n,
@@ -93,6 +125,7 @@ pub fn summarize(records: &[&TrialRecord], smoothness_points: usize) -> PlannerS
         path_length: mean_std(&lengths),
         smoothness: mean_std(&smooth),
         final_max_abs_winding_median: with_median(&last_w).median,
+        length_ratio: mean_median_p90(&ratios),
     }
 }
 
@@ -114,12 +147,12 @@ fn pct(x: f64) -> String {
 /// Table II's layout (Table I's too, with the tangle-free column meaning "never tangled").
 pub fn table_md(summaries: &BTreeMap<&'static str, PlannerSummary>) -> String {
     let mut s = String::from(
-        "| Method | Trials | Collision-free reach | Tangle-free | Tangle-free (along) | Time/step (s) | Median time (s) | Topo-energy | Path length | Smoothness |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| Method | Trials | Collision-free reach | Tangle-free | Tangle-free (along) | Time/step (s) | Median time (s) | Topo-energy | Path length | Length / optimum (median) | Smoothness |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for k in PlannerKind::ALL {
         if let Some(m) = summaries.get(k.name()) {
             s += &format!(
-                "| {} | {} | {} | {} | {} | {:.2} ± {:.2} | {:.3} | {:.2} ± {:.2} | {:.3} ± {:.2} | {:.1} ± {:.1} |\n",
+                "| {} | {} | {} | {} | {} | {:.2} ± {:.2} | {:.3} | {:.2} ± {:.2} | {:.3} ± {:.2} | {} | {:.1} ± {:.1} |\n",
                 k.label(),
                 m.trials,
                 pct(m.reach),
@@ -132,6 +165,7 @@ pub fn table_md(summaries: &BTreeMap<&'static str, PlannerSummary>) -> String {
                 m.topo_energy.std,
                 m.path_length.mean,
                 m.path_length.std,
+                m.length_ratio.map_or("—".into(), |r| format!("{:.3}", r.median)),
                 m.smoothness.mean,
                 m.smoothness.std
             );

@@ -16,6 +16,7 @@ fn step(path: Vec<[f64; 2]>, time_s: f64, reached: bool, tangle_free: bool) -> S
         max_abs_winding: 0.1,
         tangle_free_along: tangle_free,
         max_abs_winding_along: Some(0.1),
+        optimal_length: None,
         error: None,
     }
 }

@@ -19,6 +19,7 @@ fn step(path: Vec<[f64; 2]>) -> StepRecord {
         max_abs_winding: 0.0,
         tangle_free_along: true,
         max_abs_winding_along: Some(0.0),
+        optimal_length: None,
         error: (!planned).then(|| "no path".to_string()),
     }
 }

@@ -77,9 +77,9 @@ impl PlannerKind {
         PlannerKind::RrtConnect,
         PlannerKind::TopoVg,
     ];
-    /// The planners of the paper's Table II (lifelong navigation).
-    pub const TABLE_II: [PlannerKind; 4] =
-        [PlannerKind::TopoAstar, PlannerKind::TopoRrt, PlannerKind::Mpd, PlannerKind::Tmpd];
+    /// The planners of Table II (lifelong navigation): the paper's four and the optimum, Topo-VG.
+    pub const TABLE_II: [PlannerKind; 5] =
+        [PlannerKind::TopoAstar, PlannerKind::TopoRrt, PlannerKind::Mpd, PlannerKind::Tmpd, PlannerKind::TopoVg];
     /// The planners of the paper's Table I (tether-free queries).
     pub const TABLE_I: [PlannerKind; 2] = [PlannerKind::Mpd, PlannerKind::Tmpd];
 

@@ -193,15 +193,26 @@ fn demo_runs_a_lifelong_trial_and_draws_it() {
 fn a_benchmark_gives_topo_astar_the_papers_radius_and_records_it() {
     // Regression (issue 15): the relaxed 0.02 is a benchmark setting, recorded in config.json.
     let out = dir("astar-radius").join("run");
-    let args = ["bench", "lifelong", "--planners", "topo-astar", "--trials", "1", "--seed", "3", "--no-figures"];
+    let args =
+        ["bench", "lifelong", "--planners", "topo-astar,topo-vg", "--trials", "1", "--seed", "3", "--no-figures"];
     ok(&tmpd(&[&args[..], &["--out", &s(&out)]].concat()));
     let config: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("config.json")).unwrap()).unwrap();
     assert_eq!(config["settings"]["topo-astar"]["robot_radius"], 0.02);
-    let trial: serde_json::Value =
-        serde_json::from_str(std::fs::read_to_string(out.join("trials.jsonl")).unwrap().lines().next().unwrap())
-            .unwrap();
-    assert_eq!(trial["robot_radius"], 0.02);
+    assert_eq!(config["settings"]["topo-vg"]["robot_radius"], 0.05);
+    // The ground truth: Topo-VG is its own optimum; Topo-A*'s tangle-free lattice paths are never
+    // shorter than the optimum at its radius (up to the drawn arcs' 3e-4).
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let ratio = |name: &str, key: &str| results["planners"][name]["length_ratio"][key].as_f64().unwrap();
+    assert!((ratio("topo-vg", "mean") - 1.0).abs() < 1e-9 && (ratio("topo-vg", "p90") - 1.0).abs() < 1e-9);
+    assert!(ratio("topo-astar", "median") >= 1.0 - 3e-4, "{}", ratio("topo-astar", "median"));
+    assert!(std::fs::read_to_string(out.join("table.md")).unwrap().contains("| Length / optimum (median) |"));
+    for line in std::fs::read_to_string(out.join("trials.jsonl")).unwrap().lines() {
+        let trial: serde_json::Value = serde_json::from_str(line).unwrap();
+        let want = if trial["planner"] == "topo-astar" { 0.02 } else { 0.05 };
+        assert_eq!(trial["robot_radius"], want, "{}", trial["planner"]);
+    }
 }
 
 #[test]
