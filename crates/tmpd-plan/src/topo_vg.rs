@@ -127,6 +127,22 @@ impl Planner for TopoVg {
     }
 
     fn plan(&mut self, req: &PlanRequest, stop: &StopCondition, _rng: &mut dyn Rng) -> Result<PlanOutcome, PlanError> {
+        let best = self.plan_classes(req, stop, 1)?;
+        best.into_iter().next().ok_or(PlanError::SearchExhausted { expanded: 0, states: 0 })
+    }
+}
+
+impl TopoVg {
+    /// The `k` shortest tangle-free paths in distinct classes, shortest first: the A* goes on after
+    /// the first goal, and every goal state it takes off the queue has a winding vector of its own
+    /// (classes the winding vector cannot tell apart count as one). Fewer than `k` when the search
+    /// runs out; an error only when it finds none.
+    pub fn plan_classes(
+        &mut self,
+        req: &PlanRequest,
+        stop: &StopCondition,
+        k: usize,
+    ) -> Result<Vec<PlanOutcome>, PlanError> {
         req.validate()?;
         crate::planner::check_positive("threshold", self.cfg.threshold, true)?;
         crate::planner::check_positive("arc_step", self.cfg.arc_step, false)?;
@@ -153,8 +169,12 @@ impl Planner for TopoVg {
         let mut open = BinaryHeap::from([Reverse((h(0).to_bits(), 0u32))]);
         let mut w = vec![0.0; m];
         let mut it = 0;
+        let mut found: Vec<PlanOutcome> = Vec::new();
         while let Some(Reverse((_, si))) = open.pop() {
             if clock.should_stop(it) {
+                if !found.is_empty() {
+                    return Ok(found); // the classes found so far, shortest first
+                }
                 return Err(PlanError::Timeout { best: None, iterations: it, time_s: clock.elapsed_s() });
             }
             let s = si as usize;
@@ -179,7 +199,11 @@ impl Planner for TopoVg {
                 path.extend(taken.iter().rev().flat_map(|e| e.points.iter().copied()));
                 path.dedup();
                 let stats = PlanStats::search(clock.elapsed_s(), it, states.len());
-                return Ok(PlanOutcome { path, stats, tangle_free: Some(true) });
+                found.push(PlanOutcome { path, stats, tangle_free: Some(true) });
+                if found.len() >= k.max(1) {
+                    return Ok(found);
+                }
+                continue;
             }
             for (k, e) in q.edges[v].iter().enumerate() {
                 let ng = g + e.length;
@@ -211,6 +235,9 @@ impl Planner for TopoVg {
                 open.push(Reverse(((ng + h(e.to)).to_bits(), id)));
             }
         }
-        Err(PlanError::SearchExhausted { expanded: it, states: states.len() })
+        if found.is_empty() {
+            return Err(PlanError::SearchExhausted { expanded: it, states: states.len() });
+        }
+        Ok(found)
     }
 }

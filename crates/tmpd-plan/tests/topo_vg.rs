@@ -140,3 +140,31 @@ fn under_along_the_optimum_never_winds_past_the_threshold_mid_step() {
     let end = TopoVg::default().plan(&req, &StopCondition::time(30.0), &mut ChaCha8Rng::seed_from_u64(0)).unwrap().path;
     assert!(polyline_length(&end) <= polyline_length(&path) + 1e-9, "the end veto is the weaker constraint");
 }
+
+#[test]
+fn the_k_best_classes_come_shortest_first_in_distinct_classes() {
+    // Round one post: over it (the shorter, the goal being a little above) and under it. Those are
+    // the only tangle-free classes (any loop more winds the tether past the threshold), so asking
+    // for three gives two.
+    let (c, big, r) = (Vec2::new(0.0, 0.0), 0.3, 0.05);
+    let scene = Scene::new(Bounds::square(1.0), vec![Obstacle::circle(c, big)]);
+    let (s, g) = (Vec2::new(-0.7, 0.0), Vec2::new(0.7, 0.1));
+    let req = PlanRequest { scene: &scene, robot_radius: r, start: s, goal: g, tether: None };
+    let stop = StopCondition::time(30.0);
+    let classes = TopoVg::default().plan_classes(&req, &stop, 3).unwrap();
+    assert_eq!(classes.len(), 2);
+    let lengths: Vec<f64> = classes.iter().map(|o| polyline_length(&o.path)).collect();
+    assert!(lengths.windows(2).all(|w| w[0] <= w[1] + 1e-12), "{lengths:?}");
+    let first = TopoVg::default().plan(&req, &stop, &mut ChaCha8Rng::seed_from_u64(0)).unwrap().path;
+    assert_eq!(classes[0].path, first, "the first class is the plan");
+    let windings: Vec<f64> = classes.iter().map(|o| tmpd_topo::winding_number(&o.path, c)).collect();
+    for (i, a) in windings.iter().enumerate() {
+        for b in &windings[i + 1..] {
+            assert!((a - b).abs() > 0.5, "distinct classes: {windings:?}");
+        }
+        assert!(a.abs() < 0.95, "each is tangle-free");
+    }
+    for o in &classes {
+        assert_clear(&scene, &o.path, r);
+    }
+}

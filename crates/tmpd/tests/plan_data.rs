@@ -72,6 +72,15 @@ fn plan_prints_the_contract_json_for_every_planner() {
         let along = v["max_abs_winding_along"].as_f64().unwrap();
         assert!(along >= w - 1e-9, "{planner}: the end is one of the instants");
         assert_eq!(v["tangle_free_along"], along < 0.95 && w < 0.95);
+        if planner == "topo-vg" {
+            // The k best classes: the plan first, then longer ones in other classes.
+            let out = run_with(planner, &["--classes", "2"]);
+            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+            let v4: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            let classes = v4["classes"].as_array().unwrap();
+            assert!(!classes.is_empty() && classes.len() <= 2);
+            assert_eq!(classes[0], v4["path"]);
+        }
         if planner == "topo-astar" {
             // It prunes every state, which is the along check: `--veto along` plans the same path.
             let along_run = run_with(planner, &["--veto", "along"]);

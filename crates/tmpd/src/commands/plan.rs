@@ -9,7 +9,7 @@ use std::sync::Arc;
 use tmpd_diffusion::{PlannerKind, Prior};
 use tmpd_geom::Vec2;
 use tmpd_io::{read_path, read_scene};
-use tmpd_plan::{PlanRequest, StopCondition};
+use tmpd_plan::{PlanRequest, StopCondition, TopoVg, TopoVgConfig};
 use tmpd_topo::{FreeSpace, PATH_TOLERANCE, TetherState, Veto, max_abs_winding_along};
 
 /// Topo-A*'s closed-set key on the command line.
@@ -102,6 +102,10 @@ pub struct Args {
     /// `{"sampler": {"samples": 100}}` for tmpd (field names as in config.json's `settings`).
     #[arg(long)]
     config: Option<String>,
+    /// topo-vg only: also print the K shortest tangle-free paths in distinct classes, shortest
+    /// first (`"classes"`; fewer when fewer exist).
+    #[arg(long)]
+    classes: Option<usize>,
 }
 
 /// Runs `tmpd plan`.
@@ -114,6 +118,12 @@ pub fn run(a: Args) -> Result<()> {
     }
     if !(a.timeout > 0.0 && a.timeout.is_finite()) {
         bail!("--timeout must be a positive number of seconds");
+    }
+    if a.classes.is_some() && a.planner != PlannerKind::TopoVg {
+        bail!("--classes needs --planner topo-vg");
+    }
+    if a.classes == Some(0) {
+        bail!("--classes must be at least 1");
     }
     let scene = read_scene(&a.scene)?;
     PlanRequest { scene: &scene, robot_radius: a.robot_radius, start: a.start, goal: a.goal, tether: None }
@@ -149,7 +159,18 @@ pub fn run(a: Args) -> Result<()> {
     let max_abs_winding = after.max_abs_winding();
     let veto = Veto::default();
     let along = max_abs_winding_along(tether.winding(), &out.path, space.centers());
-    let result = json!({
+    let classes = match a.classes {
+        Some(k) => {
+            let cfg: TopoVgConfig = serde_json::from_value(planner.settings()).context("topo-vg's settings")?;
+            let found = TopoVg::new(cfg)
+                .plan_classes(&req, &StopCondition::time(a.timeout), k)
+                .context("topo-vg found no class")?;
+            let paths: Vec<Vec<[f64; 2]>> = found.iter().map(|o| o.path.iter().map(|p| [p.x, p.y]).collect()).collect();
+            Some(paths)
+        }
+        None => None,
+    };
+    let mut result = json!({
         "planner": planner.name(),
         "path": out.path.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
         "time_s": out.stats.time_s,
@@ -160,6 +181,9 @@ pub fn run(a: Args) -> Result<()> {
         "max_abs_winding_along": along,
         "stats": out.stats,
     });
+    if let Some(paths) = classes {
+        result["classes"] = json!(paths);
+    }
     println!("{result}");
     Ok(())
 }
