@@ -69,7 +69,7 @@ fn main() {
         sel.max_abs_winding
     );
     for c in &sel.classes {
-        let cand = &last.samples[last.free[c.candidate]];
+        let cand = last.candidate(c.candidate);
         let mut t = tether.clone();
         t.extend(&cand[1..]).unwrap();
         println!(

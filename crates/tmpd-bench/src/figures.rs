@@ -79,7 +79,7 @@ pub fn candidate_pool(
     let mut best: Option<Shown> = None;
     run_trial(cfg, seed, i, PlannerKind::Tmpd, &mut planner, &mut |k, p: &TmpdPlanner, tether| {
         let Some(d) = &p.last else { return };
-        let chosen = d.samples[d.free[d.selection.candidate]].clone();
+        let chosen = d.chosen().to_vec();
         let score = (d.selection.evaluated, d.selection.classes.len());
         if best.as_ref().is_none_or(|b| b.score < score) {
             let mut after = tether.clone();

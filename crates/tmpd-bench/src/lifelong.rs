@@ -11,8 +11,10 @@ use tmpd_diffusion::PlannerKind;
 use tmpd_geom::{
     Scene, SceneGenConfig, TrialConfig, Vec2, base_map, derive_seed, polyline_length, random_scene, sample_trial,
 };
-use tmpd_plan::{PlanRequest, Planner, StopCondition, TopoVg, TopoVgConfig};
-use tmpd_topo::{Barrier, DEFAULT_THRESHOLD, FreeSpace, TetherState, Veto, max_abs_winding_along};
+use tmpd_plan::{PlanRequest, PlanStats, Planner, StopCondition, TopoVg, TopoVgConfig};
+use tmpd_topo::{
+    Barrier, DEFAULT_THRESHOLD, FreeSpace, TetherState, Veto, max_abs_winding_along, within_tether_length,
+};
 
 /// How trials are made and judged; the defaults are the paper's.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -32,6 +34,10 @@ pub struct LifelongConfig {
     pub step_timeout_s: f64,
     /// Waypoints of the resampled path on which smoothness is measured.
     pub smoothness_points: usize,
+    /// Tether length budget (issue 16; `None`: none, the paper's): given to every tethered
+    /// planner, and each step is judged on whether its taut tether stayed within it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tether_length: Option<f64>,
 }
 
 impl Default for LifelongConfig {
@@ -44,6 +50,7 @@ impl Default for LifelongConfig {
             barrier: Barrier::default(),
             step_timeout_s: 30.0,
             smoothness_points: 64,
+            tether_length: None,
         }
     }
 }
@@ -85,6 +92,20 @@ pub struct StepRecord {
     /// for a step that was not planned or where no tangle-free path exists.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub optimal_length: Option<f64>,
+    /// Length of the taut tether after this step (0 in records written before this field).
+    #[serde(default)]
+    pub tether_length: f64,
+    /// The longest the taut tether got during this step
+    /// ([`TetherState::max_taut_length_along`]); absent in records written before this field.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_tether_length_along: Option<f64>,
+    /// Under a tether length budget: whether the tether stayed within it during this step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub within_tether_length: Option<bool>,
+    /// What the planner reported doing (its [`PlanStats`]); absent for a failed step and in
+    /// records written before this field.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stats: Option<PlanStats>,
     /// Why planning or execution failed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
@@ -120,6 +141,9 @@ pub struct TrialRecord {
     pub tangle_free_along: bool,
     /// `J_topo` of the final taut tether.
     pub topo_energy: f64,
+    /// Under a tether length budget: reached, and the tether never got longer than the budget.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub within_tether_length: Option<bool>,
 }
 
 fn xy(p: Vec2) -> [f64; 2] {
@@ -146,7 +170,11 @@ pub fn run_trial<P: Planner + ?Sized>(
     let mut tether = TetherState::new(space, anchor)?;
     let radius = kind.benchmark_robot_radius();
     let (veto, centers) = (Veto::new(cfg.threshold), tether.space().centers().to_vec());
-    let mut optimum = TopoVg::new(TopoVgConfig { threshold: cfg.threshold, ..TopoVgConfig::default() });
+    let mut optimum = TopoVg::new(TopoVgConfig {
+        threshold: cfg.threshold,
+        tether_length: cfg.tether_length,
+        ..TopoVgConfig::default()
+    });
     let mut steps = Vec::new();
     let mut position = anchor;
     for (k, &goal) in waypoints.iter().enumerate() {
@@ -155,10 +183,11 @@ pub fn run_trial<P: Planner + ?Sized>(
         let t0 = std::time::Instant::now();
         let result = planner.plan(&req, &StopCondition::time(cfg.step_timeout_s), &mut rng);
         let time_s = t0.elapsed().as_secs_f64();
-        let path = match result {
-            Ok(out) => out.path,
+        let (path, stats) = match result {
+            Ok(out) => (out.path, out.stats),
             Err(e) => {
                 let (tangle_free, max_abs_winding) = (!tether.is_tangled(cfg.threshold), tether.max_abs_winding());
+                let length = tether.taut_length();
                 steps.push(StepRecord {
                     path: Vec::new(),
                     time_s,
@@ -170,6 +199,10 @@ pub fn run_trial<P: Planner + ?Sized>(
                     tangle_free_along: tangle_free,
                     max_abs_winding_along: Some(max_abs_winding),
                     optimal_length: None,
+                    tether_length: length,
+                    max_tether_length_along: Some(length),
+                    within_tether_length: cfg.tether_length.map(|_| within_tether_length(cfg.tether_length, length)),
+                    stats: None,
                     error: Some(e.to_string()),
                 });
                 break;
@@ -184,6 +217,7 @@ pub fn run_trial<P: Planner + ?Sized>(
             path.first().is_some_and(|p| p.dist(position) < 1e-6) && path.last().is_some_and(|p| p.dist(goal) < 1e-6);
         let collision_free = scene.check_path(&path, radius, 1e-9).is_ok();
         let along = max_abs_winding_along(tether.winding(), &path, &centers);
+        let longest = tether.max_taut_length_along(&path).ok();
         let executed = tether.extend(&path[1.min(path.len())..]);
         let (tangle_free, max_abs_winding) = (!tether.is_tangled(cfg.threshold), tether.max_abs_winding());
         let error = executed.as_ref().err().map(|e| format!("cannot execute the path: {e}"));
@@ -199,6 +233,12 @@ pub fn run_trial<P: Planner + ?Sized>(
             tangle_free_along: tangle_free && veto.allows(&[along]),
             max_abs_winding_along: Some(along),
             optimal_length,
+            tether_length: tether.taut_length(),
+            max_tether_length_along: longest,
+            within_tether_length: cfg
+                .tether_length
+                .map(|_| longest.is_some_and(|l| within_tether_length(cfg.tether_length, l))),
+            stats: Some(stats),
             error,
         });
         if failed {
@@ -209,6 +249,7 @@ pub fn run_trial<P: Planner + ?Sized>(
     let reach = steps.len() == waypoints.len() && steps.iter().all(|s| s.reached && s.collision_free);
     let tangle_free = reach && steps.iter().all(|s| s.tangle_free);
     let tangle_free_along = reach && steps.iter().all(|s| s.tangle_free_along);
+    let within_length = cfg.tether_length.map(|_| reach && steps.iter().all(|s| s.within_tether_length == Some(true)));
     Ok(TrialRecord {
         trial: i,
         planner: kind,
@@ -222,6 +263,7 @@ pub fn run_trial<P: Planner + ?Sized>(
         tangle_free,
         tangle_free_along,
         topo_energy: cfg.barrier.energy(tether.winding()),
+        within_tether_length: within_length,
     })
 }
 

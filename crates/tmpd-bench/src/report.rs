@@ -74,6 +74,17 @@ pub struct PlannerSummary {
     /// for records without the ground truth.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub length_ratio: Option<MeanMedianP90>,
+    /// Length of the final taut tether, over the reached trials (`None` for records without it).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub final_tether_length: Option<MeanMedianP90>,
+    /// Under a tether length budget: fraction of trials that reached every waypoint with the
+    /// tether never longer than the budget.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub within_tether_length: Option<f64>,
+    /// TMPD with `candidates: diffusion+topo-vg`: fraction of its planned steps whose path was one
+    /// of Topo-VG's candidates.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub chose_topo_vg: Option<f64>,
 }
 
 /// Mean, median and 90th percentile.
@@ -114,6 +125,10 @@ pub fn summarize(records: &[&TrialRecord], smoothness_points: usize) -> PlannerS
         .flat_map(|r| r.steps.iter())
         .filter_map(|s| s.optimal_length.filter(|&o| o > 0.0).map(|o| polyline_length(&points(&s.path)) / o))
         .collect();
+    let final_lengths: Vec<f64> =
+        reached.iter().filter_map(|r| r.steps.last().map(|s| s.tether_length)).filter(|&l| l > 0.0).collect();
+    let chose: Vec<bool> =
+        records.iter().flat_map(|r| r.steps.iter()).filter_map(|s| s.stats.as_ref()?.chose_topo_vg).collect();
     let last_w: Vec<f64> = reached.iter().filter_map(|r| r.steps.last().map(|s| s.max_abs_winding)).collect();
     PlannerSummary {
         trials: n,
@@ -126,6 +141,12 @@ pub fn summarize(records: &[&TrialRecord], smoothness_points: usize) -> PlannerS
         smoothness: mean_std(&smooth),
         final_max_abs_winding_median: with_median(&last_w).median,
         length_ratio: mean_median_p90(&ratios),
+        final_tether_length: mean_median_p90(&final_lengths),
+        within_tether_length: records
+            .iter()
+            .any(|r| r.within_tether_length.is_some())
+            .then(|| frac(records.iter().filter(|r| r.within_tether_length == Some(true)).count())),
+        chose_topo_vg: (!chose.is_empty()).then(|| chose.iter().filter(|&&c| c).count() as f64 / chose.len() as f64),
     }
 }
 
@@ -145,14 +166,19 @@ fn pct(x: f64) -> String {
 }
 
 /// Table II's layout (Table I's too, with the tangle-free column meaning "never tangled").
+/// Under a tether length budget, a last column: the trials that kept within it.
 pub fn table_md(summaries: &BTreeMap<&'static str, PlannerSummary>) -> String {
+    let budget = summaries.values().any(|m| m.within_tether_length.is_some());
     let mut s = String::from(
-        "| Method | Trials | Collision-free reach | Tangle-free | Tangle-free (along) | Time/step (s) | Median time (s) | Topo-energy | Path length | Length / optimum (median) | Smoothness |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| Method | Trials | Collision-free reach | Tangle-free | Tangle-free (along) | Time/step (s) | Median time (s) | Topo-energy | Path length | Length / optimum (median) | Smoothness |",
     );
+    s += if budget { " Within tether length |\n" } else { "\n" };
+    s += "|---|---|---|---|---|---|---|---|---|---|---|";
+    s += if budget { "---|\n" } else { "\n" };
     for k in PlannerKind::ALL {
         if let Some(m) = summaries.get(k.name()) {
             s += &format!(
-                "| {} | {} | {} | {} | {} | {:.2} ± {:.2} | {:.3} | {:.2} ± {:.2} | {:.3} ± {:.2} | {} | {:.1} ± {:.1} |\n",
+                "| {} | {} | {} | {} | {} | {:.2} ± {:.2} | {:.3} | {:.2} ± {:.2} | {:.3} ± {:.2} | {} | {:.1} ± {:.1} |",
                 k.label(),
                 m.trials,
                 pct(m.reach),
@@ -169,6 +195,10 @@ pub fn table_md(summaries: &BTreeMap<&'static str, PlannerSummary>) -> String {
                 m.smoothness.mean,
                 m.smoothness.std
             );
+            if budget {
+                s += &format!(" {} |", m.within_tether_length.map_or("—".into(), pct));
+            }
+            s += "\n";
         }
     }
     s

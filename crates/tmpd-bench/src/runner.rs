@@ -9,7 +9,7 @@ use serde_json::json;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 use tmpd_diffusion::PlannerKind;
-use tmpd_diffusion::{DiffusionModel, Prior, SamplerConfig};
+use tmpd_diffusion::{Candidates, DiffusionModel, Prior, SamplerConfig};
 use tmpd_io::{Journal, write_text_atomic};
 use tmpd_plan::Planner;
 use tmpd_topo::VetoMode;
@@ -31,6 +31,8 @@ pub struct RunSpec {
     /// When the tethered planners check the veto (default: at the end, the paper's); both rates
     /// are reported either way.
     pub veto: VetoMode,
+    /// TMPD's candidate source (default: the paper's, diffusion only).
+    pub candidates: Candidates,
     /// Trials run at once: `None` runs the classical planners' trials on all threads and the
     /// diffusion planners' one at a time (each uses every core, as the timing targets assume).
     pub jobs: Option<usize>,
@@ -44,6 +46,12 @@ impl RunSpec {
             _ => serde_json::Value::Null,
         };
         k.add_veto_mode(&mut overrides, self.veto);
+        if self.cfg.tether_length.is_some() {
+            k.add_tether_length(&mut overrides, self.cfg.tether_length);
+        }
+        if k == PlannerKind::Tmpd && self.candidates != Candidates::Diffusion {
+            overrides["candidates"] = json!(self.candidates);
+        }
         let model = self.model.clone().map(|m| m as Arc<dyn Prior>);
         Ok(k.build(model, &overrides)?)
     }

@@ -17,6 +17,10 @@ fn step(path: Vec<[f64; 2]>, time_s: f64, reached: bool, tangle_free: bool) -> S
         tangle_free_along: tangle_free,
         max_abs_winding_along: Some(0.1),
         optimal_length: None,
+        tether_length: 1.0,
+        max_tether_length_along: Some(1.0),
+        within_tether_length: None,
+        stats: None,
         error: None,
     }
 }
@@ -35,6 +39,7 @@ fn record(trial: usize, steps: Vec<StepRecord>, reach: bool, tangle_free: bool, 
         tangle_free,
         tangle_free_along: tangle_free,
         topo_energy,
+        within_tether_length: None,
     }
 }
 
@@ -95,6 +100,7 @@ fn spec(trials: usize) -> RunSpec {
         sampler: None,
         jobs: Some(2),
         veto: tmpd_topo::VetoMode::End,
+        candidates: tmpd_diffusion::Candidates::Diffusion,
     }
 }
 
@@ -102,6 +108,9 @@ fn without_times(mut v: Vec<TrialRecord>) -> Vec<TrialRecord> {
     for r in &mut v {
         for s in &mut r.steps {
             s.time_s = 0.0;
+            if let Some(st) = &mut s.stats {
+                st.time_s = 0.0;
+            }
         }
     }
     v

@@ -20,6 +20,10 @@ fn step(path: Vec<[f64; 2]>) -> StepRecord {
         tangle_free_along: true,
         max_abs_winding_along: Some(0.0),
         optimal_length: None,
+        tether_length: 0.5,
+        max_tether_length_along: Some(0.5),
+        within_tether_length: None,
+        stats: None,
         error: (!planned).then(|| "no path".to_string()),
     }
 }
@@ -38,6 +42,7 @@ fn record(trial: usize, planner: PlannerKind, steps: Vec<StepRecord>) -> TrialRe
         tangle_free: false,
         tangle_free_along: false,
         topo_energy: 0.0,
+        within_tether_length: None,
     }
 }
 

@@ -33,7 +33,7 @@ pub use error::DiffusionError;
 pub use model::{TemporalUnet, UnetConfig};
 pub use model_file::{DiffusionModel, ModelConfig};
 pub use normalize::Normalizer;
-pub use planners::{MpdConfig, MpdPlanner, TmpdConfig, TmpdDecision, TmpdPlanner, retrace_prefixes};
+pub use planners::{Candidates, MpdConfig, MpdPlanner, TmpdConfig, TmpdDecision, TmpdPlanner, retrace_prefixes};
 pub use registry::PlannerKind;
 pub use sampler::{Denoiser, Prior, SampleRequest, SamplerConfig, sample, standard_normal};
 pub use schedule::{MAX_BETA, NoiseSchedule, ScheduleConfig};

@@ -11,7 +11,7 @@ use std::sync::Arc;
 use tmpd_geom::{Vec2, polyline_length, smoothness};
 use tmpd_plan::{
     BackendConfig, PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, Selection, StopClock, StopCondition,
-    backend,
+    TopoVg, TopoVgConfig, backend,
 };
 use tmpd_topo::{FreeSpace, TetherState};
 
@@ -169,10 +169,60 @@ impl Planner for MpdPlanner {
 pub struct TmpdDecision {
     /// All guided samples.
     pub samples: Vec<Vec<Vec2>>,
-    /// The collision-free ones (the back-end's candidates), as indices into `samples`.
+    /// The collision-free ones (the back-end's first candidates), as indices into `samples`.
     pub free: Vec<usize>,
-    /// The back-end's selection; its candidate indices refer to `free`.
+    /// Topo-VG's classes (`candidates: diffusion+topo-vg`), the back-end's candidates after `free`.
+    pub topo_vg: Vec<Vec<Vec2>>,
+    /// The back-end's selection; its candidate indices count `free`, then `topo_vg`.
     pub selection: Selection,
+}
+
+impl TmpdDecision {
+    /// The back-end's candidate `i`.
+    pub fn candidate(&self, i: usize) -> &[Vec2] {
+        match self.free.get(i) {
+            Some(&s) => &self.samples[s],
+            None => &self.topo_vg[i - self.free.len()],
+        }
+    }
+    /// The chosen path.
+    pub fn chosen(&self) -> &[Vec2] {
+        self.candidate(self.selection.candidate)
+    }
+}
+
+/// Where TMPD's back-end takes its candidates from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Candidates {
+    /// The paper's: the collision-free diffusion samples.
+    #[default]
+    #[serde(rename = "diffusion")]
+    Diffusion,
+    /// Ours (issue 16): also the shortest tangle-free paths of Topo-VG's `topo_vg_classes` best
+    /// classes, planned under the back-end's veto and length budget, so that the pool holds a
+    /// tangle-free class whenever one exists.
+    #[serde(rename = "diffusion+topo-vg")]
+    DiffusionTopoVg,
+}
+
+impl Candidates {
+    /// The name on the command line and in the settings.
+    pub fn name(self) -> &'static str {
+        match self {
+            Candidates::Diffusion => "diffusion",
+            Candidates::DiffusionTopoVg => "diffusion+topo-vg",
+        }
+    }
+}
+
+impl std::str::FromStr for Candidates {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        [Candidates::Diffusion, Candidates::DiffusionTopoVg]
+            .into_iter()
+            .find(|c| c.name() == s)
+            .ok_or_else(|| format!("unknown candidate source '{s}' (expected diffusion or diffusion+topo-vg)"))
+    }
 }
 
 /// TMPD's settings.
@@ -187,11 +237,21 @@ pub struct TmpdConfig {
     /// Ours: retries where every candidate tangles, and collision retries after the first, are
     /// paths that first retrace the tether ([`retrace_prefixes`]). Off = plain retries.
     pub unwind: bool,
+    /// Where the back-end's candidates come from (default: the paper's, diffusion only).
+    pub candidates: Candidates,
+    /// With `candidates: diffusion+topo-vg`: how many of Topo-VG's best classes join the pool.
+    pub topo_vg_classes: usize,
 }
 
 impl Default for TmpdConfig {
     fn default() -> Self {
-        Self { sampler: SamplerConfig::tmpd(), backend: BackendConfig::default(), unwind: true }
+        Self {
+            sampler: SamplerConfig::tmpd(),
+            backend: BackendConfig::default(),
+            unwind: true,
+            candidates: Candidates::Diffusion,
+            topo_vg_classes: 4,
+        }
     }
 }
 
@@ -203,12 +263,41 @@ pub struct TmpdPlanner {
     pub cfg: TmpdConfig,
     /// What the last successful query saw and chose (for figures).
     pub last: Option<TmpdDecision>,
+    /// The Topo-VG candidate source (its tangent graph is kept across the steps of a scene).
+    topo_vg: TopoVg,
 }
 
 impl TmpdPlanner {
     /// TMPD with its default settings (the paper's schedule and back-end, plus our retries).
     pub fn new(model: Arc<dyn Prior>) -> Self {
-        Self { model, cfg: TmpdConfig::default(), last: None }
+        Self::with_config(model, TmpdConfig::default())
+    }
+    /// TMPD with these settings.
+    pub fn with_config(model: Arc<dyn Prior>, cfg: TmpdConfig) -> Self {
+        Self { model, cfg, last: None, topo_vg: TopoVg::default() }
+    }
+
+    /// Topo-VG's best classes under the back-end's veto and budget (none where it finds none).
+    fn topo_vg_candidates(&mut self, req: &PlanRequest, stop: &StopCondition) -> Result<Vec<Vec<Vec2>>, PlanError> {
+        if self.cfg.candidates == Candidates::Diffusion {
+            return Ok(Vec::new());
+        }
+        let b = &self.cfg.backend;
+        self.topo_vg.cfg = TopoVgConfig {
+            threshold: b.threshold,
+            veto: b.veto,
+            tether_length: b.tether_length,
+            ..TopoVgConfig::default()
+        };
+        match self.topo_vg.plan_classes(req, stop, self.cfg.topo_vg_classes) {
+            Ok(found) => Ok(found
+                .into_iter()
+                .map(|o| o.path)
+                .filter(|p| p.windows(2).all(|w| req.scene.segment_is_free(w[0], w[1], req.robot_radius)))
+                .collect()),
+            Err(PlanError::SearchExhausted { .. } | PlanError::Timeout { .. }) => Ok(Vec::new()),
+            Err(e) => Err(e),
+        }
     }
 }
 
@@ -236,11 +325,13 @@ impl Planner for TmpdPlanner {
         // by a hot batch. With `unwind`, every retry but a first one for want of a free sample is
         // made of paths that first retrace the tether ([`retrace_prefixes`]): backing up along its
         // own history also lets the robot approach a goal it found no way to from another side.
+        let topo_vg = self.topo_vg_candidates(req, stop)?;
         let mut batch = Batch::default();
         let (sampler, unwind) = (&self.cfg.sampler, self.cfg.unwind);
         batch.draw(&*self.model, sampler, req, &[], rng)?;
         let (candidates, selection) = loop {
-            let candidates: Vec<Vec<Vec2>> = batch.free.iter().map(|&i| batch.samples[i].clone()).collect();
+            let candidates: Vec<Vec<Vec2>> =
+                batch.free.iter().map(|&i| batch.samples[i].clone()).chain(topo_vg.iter().cloned()).collect();
             let selection = backend::select(tether, &candidates, &self.cfg.backend)?;
             let spent = batch.retries() >= sampler.retries;
             match selection {
@@ -266,8 +357,16 @@ impl Planner for TmpdPlanner {
             classes_evaluated: Some(selection.evaluated),
             ..batch.stats(&clock)
         };
+        let stats = match self.cfg.candidates {
+            Candidates::Diffusion => stats,
+            Candidates::DiffusionTopoVg => PlanStats {
+                topo_vg_candidates: Some(topo_vg.len()),
+                chose_topo_vg: Some(selection.candidate >= batch.free.len()),
+                ..stats
+            },
+        };
         let Batch { samples, free, .. } = batch;
-        self.last = Some(TmpdDecision { samples, free, selection });
+        self.last = Some(TmpdDecision { samples, free, topo_vg, selection });
         Ok(PlanOutcome { path, stats, tangle_free })
     }
 }

@@ -147,12 +147,23 @@ impl PlannerKind {
 
     /// Adds to `overrides` (see [`PlannerKind::build`]) the setting that makes it check the veto in
     /// `mode` (issue 16), wherever its config keeps it; nothing for the planners with no veto
-    /// (MPD, RRTConnect) and for Topo-VG, which prunes every state it makes (`along` exactly).
-    /// Overrides that are not an object are left for [`PlannerKind::build`] to refuse.
+    /// (MPD, RRTConnect).
     pub fn add_veto_mode(self, overrides: &mut Value, mode: VetoMode) {
+        self.add_tether_setting(overrides, "veto", serde_json::json!(mode));
+    }
+
+    /// Adds to `overrides` a tether length budget (issue 16; `None`: none) for the planners that
+    /// keep one; nothing for MPD and RRTConnect.
+    pub fn add_tether_length(self, overrides: &mut Value, limit: Option<f64>) {
+        self.add_tether_setting(overrides, "tether_length", serde_json::json!(limit));
+    }
+
+    /// Sets a tethered planner's `field` where its config keeps it (TMPD: in its back-end).
+    /// Overrides that are not an object are left for [`PlannerKind::build`] to refuse.
+    fn add_tether_setting(self, overrides: &mut Value, field: &str, value: Value) {
         let patch = match self {
-            PlannerKind::TopoAstar | PlannerKind::TopoRrt | PlannerKind::TopoVg => serde_json::json!({ "veto": mode }),
-            PlannerKind::Tmpd => serde_json::json!({ "backend": { "veto": mode } }),
+            PlannerKind::TopoAstar | PlannerKind::TopoRrt | PlannerKind::TopoVg => serde_json::json!({ field: value }),
+            PlannerKind::Tmpd => serde_json::json!({ "backend": { field: value } }),
             PlannerKind::Mpd | PlannerKind::RrtConnect => return,
         };
         if overrides.is_null() || overrides.is_object() {
@@ -194,7 +205,7 @@ impl PlannerKind {
         let model = || model.clone().ok_or(DiffusionError::NeedsModel { planner: self });
         Ok(match self {
             PlannerKind::TopoAstar => Box::new(TopoAstar::new(self.config(overrides)?)),
-            PlannerKind::TopoRrt => Box::new(TopoRrt { cfg: self.config(overrides)? }),
+            PlannerKind::TopoRrt => Box::new(TopoRrt::new(self.config(overrides)?)),
             PlannerKind::RrtConnect => Box::new(RrtConnect { cfg: self.config(overrides)? }),
             PlannerKind::TopoVg => Box::new(TopoVg::new(self.config(overrides)?)),
             PlannerKind::Mpd => {
@@ -203,7 +214,7 @@ impl PlannerKind {
             }
             PlannerKind::Tmpd => {
                 let cfg = self.config(overrides)?;
-                Box::new(TmpdPlanner { cfg, ..TmpdPlanner::new(model()?) })
+                Box::new(TmpdPlanner::with_config(model()?, cfg))
             }
         })
     }

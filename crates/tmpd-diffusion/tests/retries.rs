@@ -174,3 +174,25 @@ fn the_prefixes_retrace_the_history_and_the_longest_unwinds_it() {
     let blocked = Scene { obstacles: vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.37)], ..scene.clone() };
     assert!(retrace_prefixes(&tether, &blocked, 0.05).is_empty());
 }
+
+#[test]
+fn with_topo_vgs_classes_in_the_pool_a_step_whose_samples_all_tangle_needs_no_retry() {
+    // The same wound tether: without unwinding, every diffusion candidate tangles (above). With
+    // Topo-VG's best classes among the candidates the back-end has a tangle-free one at once.
+    let Wound { scene: s, history, tether, goal } = wound();
+    let req = request(&s, *history.last().unwrap(), goal, Some(&tether));
+    let mut tmpd = TmpdPlanner::new(straight());
+    tmpd.cfg.unwind = false;
+    tmpd.cfg.candidates = tmpd_diffusion::Candidates::DiffusionTopoVg;
+    let out = tmpd.plan(&req, &StopCondition::default(), &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
+    assert_eq!(out.tangle_free, Some(true));
+    assert_eq!((out.stats.retries, out.stats.chose_topo_vg), (Some(0), Some(true)));
+    let d = tmpd.last.as_ref().unwrap();
+    assert!(!d.topo_vg.is_empty() && d.topo_vg.len() <= tmpd.cfg.topo_vg_classes);
+    assert_eq!(out.path, d.chosen());
+    let mut after = tether.clone();
+    after.extend(&out.path[1..]).unwrap();
+    assert!(after.max_abs_winding() < DEFAULT_THRESHOLD, "{}", after.max_abs_winding());
+    // The default is the paper's pool: diffusion only.
+    assert_eq!(TmpdPlanner::new(straight()).cfg.candidates, tmpd_diffusion::Candidates::Diffusion);
+}

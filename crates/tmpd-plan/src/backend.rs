@@ -4,13 +4,15 @@
 //! that order and return the first whose taut tether passes the veto `max |W| < W_th`; when none
 //! passes, the best-scored one (the paper's fallback). Under [`VetoMode::Along`] (ours, issue 16) a
 //! candidate passes only if history ∪ every prefix of it does too: the paper's check at the end
-//! lets a step wind an obstacle past the threshold and back.
+//! lets a step wind an obstacle past the threshold and back. With a tether length budget (ours,
+//! issue 16), a candidate passes only if its taut tether stays within the budget at every instant.
 
 use crate::PlanError;
 use serde::{Deserialize, Serialize};
 use tmpd_geom::{Vec2, polyline_length};
 use tmpd_topo::{
     Barrier, ClassKey, DEFAULT_THRESHOLD, HomotopyKey, TetherState, Veto, VetoMode, same_winding_class, winding_vector,
+    within_tether_length,
 };
 
 /// Back-end settings; the defaults are the paper's, except the class key: exact by default (ours),
@@ -28,6 +30,9 @@ pub struct BackendConfig {
     pub class_key: ClassKey,
     /// When the veto is checked: at the end (the paper's), or also at every prefix (`along`).
     pub veto: VetoMode,
+    /// Tether length budget (`None`: none, the paper's): a candidate passes only if the taut
+    /// tether of history ∪ every prefix of it stays within it.
+    pub tether_length: Option<f64>,
 }
 
 impl Default for BackendConfig {
@@ -39,6 +44,7 @@ impl Default for BackendConfig {
             threshold: DEFAULT_THRESHOLD,
             class_key: ClassKey::Exact,
             veto: VetoMode::End,
+            tether_length: None,
         }
     }
 }
@@ -82,6 +88,9 @@ pub fn select(
 ) -> Result<Option<Selection>, PlanError> {
     crate::planner::check_positive("backend.threshold", cfg.threshold, true)?;
     crate::planner::check_class_key("backend.class_key.tolerance", &cfg.class_key)?;
+    if let Some(limit) = cfg.tether_length {
+        crate::planner::check_positive("backend.tether_length", limit, true)?;
+    }
     if !cfg.length_weight.is_finite() {
         let (field, value) = ("backend.length_weight", cfg.length_weight);
         return Err(PlanError::InvalidSetting { field, value, expected: "a finite number" });
@@ -138,8 +147,13 @@ pub fn select(
         next.extend(&candidates[class.candidate][1..])?;
         let w = next.max_abs_winding();
         first_winding.get_or_insert(w);
-        let along = || veto.allows_along(tether.winding(), &candidates[class.candidate], centers);
-        if veto.allows(next.winding()) && (cfg.veto == VetoMode::End || along()) {
+        let cand = &candidates[class.candidate];
+        let along = || veto.allows_along(tether.winding(), cand, centers);
+        let budget = || -> Result<bool, PlanError> {
+            Ok(cfg.tether_length.is_none()
+                || within_tether_length(cfg.tether_length, tether.max_taut_length_along(cand)?))
+        };
+        if veto.allows(next.winding()) && (cfg.veto == VetoMode::End || along()) && budget()? {
             let candidate = class.candidate;
             return Ok(Some(Selection {
                 candidate,

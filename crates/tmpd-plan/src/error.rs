@@ -55,6 +55,14 @@ pub enum PlanError {
         /// Time spent.
         time_s: f64,
     },
+    /// The tether is already longer than the length budget at the start: no path keeps within it.
+    #[error("the taut tether is {length:.4} long at the start, over the tether length budget {limit}")]
+    TetherTooLong {
+        /// Its length.
+        length: f64,
+        /// The budget.
+        limit: f64,
+    },
     /// A graph search expanded every tangle-free state it could reach without finding the goal.
     #[error("no tangle-free path: the search exhausted its {states} reachable states ({expanded} expanded)")]
     SearchExhausted {

@@ -4,9 +4,10 @@
 use crate::PlanError;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tmpd_geom::{Scene, Vec2};
-use tmpd_topo::{ClassKey, TetherState};
+use tmpd_topo::{ClassKey, FreeSpace, TetherState, within_tether_length};
 
 /// One planning query.
 #[derive(Clone, Copy, Debug)]
@@ -51,6 +52,52 @@ pub(crate) fn check_positive(field: &'static str, value: f64, allow_inf: bool) -
     let ok = value > 0.0 && (value.is_finite() || allow_inf);
     let expected = if allow_inf { "a positive number" } else { "a positive finite number" };
     if ok { Ok(()) } else { Err(PlanError::InvalidSetting { field, value, expected }) }
+}
+
+/// Checks a tether length budget (`tether_length`, `None`: no budget) against the request's
+/// tether: the budget must be positive and the tether not already longer.
+pub(crate) fn check_tether_length(field: &'static str, limit: Option<f64>, req: &PlanRequest) -> Result<(), PlanError> {
+    let Some(limit) = limit else { return Ok(()) };
+    check_positive(field, limit, true)?;
+    let length = req.tether.map_or(0.0, |t| t.taut_length());
+    if within_tether_length(Some(limit), length) { Ok(()) } else { Err(PlanError::TetherTooLong { length, limit }) }
+}
+
+/// Whether the robot following `path` from the request's start keeps the taut tether of
+/// history ∪ every prefix within `limit` (always, without a budget). Without a tether in the
+/// request the tether is anchored at the start, in `space`.
+pub(crate) fn path_within_tether_length(
+    req: &PlanRequest,
+    space: impl FnOnce() -> Result<Arc<FreeSpace>, PlanError>,
+    limit: Option<f64>,
+    path: &[Vec2],
+) -> Result<bool, PlanError> {
+    if limit.is_none() {
+        return Ok(true);
+    }
+    let longest = match req.tether {
+        Some(t) => t.max_taut_length_along(path)?,
+        None => TetherState::new(space()?, req.start)?.max_taut_length_along(path)?,
+    };
+    Ok(within_tether_length(limit, longest))
+}
+
+/// The triangulated free space of the last scene a planner saw, rebuilt when the scene changes.
+#[derive(Debug, Default)]
+pub(crate) struct SpaceCache(Option<(Scene, Arc<FreeSpace>)>);
+
+impl SpaceCache {
+    /// The free space of `scene`.
+    pub fn get(&mut self, scene: &Scene) -> Result<Arc<FreeSpace>, PlanError> {
+        if let Some((s, space)) = &self.0 {
+            if s == scene {
+                return Ok(space.clone());
+            }
+        }
+        let space = Arc::new(FreeSpace::new(scene)?);
+        self.0 = Some((scene.clone(), space.clone()));
+        Ok(space)
+    }
 }
 
 /// Checks a [`ClassKey`]'s tolerance.
@@ -153,6 +200,12 @@ pub struct PlanStats {
     /// TMPD: classes whose taut tether the back-end computed before one passed the veto.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub classes_evaluated: Option<usize>,
+    /// TMPD with `candidates: diffusion+topo-vg`: Topo-VG's classes added to the pool.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub topo_vg_candidates: Option<usize>,
+    /// TMPD with `candidates: diffusion+topo-vg`: whether the back-end chose one of them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub chose_topo_vg: Option<bool>,
 }
 
 impl PlanStats {

@@ -6,16 +6,14 @@
 //! `W_hist + turns(p) − turns(start) + Σ cut crossings`, and the crossings are integer counts
 //! updated by sign tests.
 
+use crate::planner::{SpaceCache, check_tether_length, path_within_tether_length};
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
-use std::sync::Arc;
 use tmpd_geom::Vec2;
-use tmpd_topo::{
-    ClassKey, DEFAULT_THRESHOLD, FreeSpace, SleeveArena, Veto, VetoMode, angle_turns, cut_crossing, winding_cell,
-};
+use tmpd_topo::{ClassKey, DEFAULT_THRESHOLD, SleeveArena, Veto, VetoMode, angle_turns, cut_crossing, winding_cell};
 
 /// Topo-A* parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -33,11 +31,21 @@ pub struct TopoAstarConfig {
     /// `end` prunes the same way (today's planner, stricter than the paper's end check), so both
     /// give the same paths.
     pub veto: VetoMode,
+    /// Tether length budget (`None`: none): the taut tether of history ∪ every prefix of the path
+    /// stays within it. A veto on the path found at the goal, not a pruning: the search goes on to
+    /// the next goal state when it fails, so it may miss a path that keeps within it.
+    pub tether_length: Option<f64>,
 }
 
 impl Default for TopoAstarConfig {
     fn default() -> Self {
-        Self { resolution: 0.01, key: ClassKey::Exact, threshold: DEFAULT_THRESHOLD, veto: VetoMode::End }
+        Self {
+            resolution: 0.01,
+            key: ClassKey::Exact,
+            threshold: DEFAULT_THRESHOLD,
+            veto: VetoMode::End,
+            tether_length: None,
+        }
     }
 }
 
@@ -46,24 +54,13 @@ impl Default for TopoAstarConfig {
 pub struct TopoAstar {
     /// Parameters.
     pub cfg: TopoAstarConfig,
-    space: Option<(tmpd_geom::Scene, Arc<FreeSpace>)>,
+    space: SpaceCache,
 }
 
 impl TopoAstar {
     /// A planner with these parameters.
     pub fn new(cfg: TopoAstarConfig) -> Self {
-        Self { cfg, space: None }
-    }
-
-    fn space_for(&mut self, scene: &tmpd_geom::Scene) -> Result<Arc<FreeSpace>, PlanError> {
-        if let Some((s, space)) = &self.space {
-            if s == scene {
-                return Ok(space.clone());
-            }
-        }
-        let space = Arc::new(FreeSpace::new(scene)?);
-        self.space = Some((scene.clone(), space.clone()));
-        Ok(space)
+        Self { cfg, space: SpaceCache::default() }
     }
 }
 
@@ -93,6 +90,7 @@ impl Planner for TopoAstar {
         crate::planner::check_positive("resolution", self.cfg.resolution, false)?;
         crate::planner::check_positive("threshold", self.cfg.threshold, true)?;
         crate::planner::check_class_key("key.tolerance", &self.cfg.key)?;
+        check_tether_length("tether_length", self.cfg.tether_length, req)?;
         let clock = stop.start();
         let (scene, r) = (req.scene, req.robot_radius);
         let (res, veto) = (self.cfg.resolution, Veto::new(self.cfg.threshold));
@@ -107,7 +105,7 @@ impl Planner for TopoAstar {
             }
         };
         let mut arena = match self.cfg.key {
-            ClassKey::Exact => Some(SleeveArena::new(self.space_for(scene)?)),
+            ClassKey::Exact => Some(SleeveArena::new(self.space.get(scene)?)),
             ClassKey::Winding { .. } => None,
         };
         let root_sleeve = match &mut arena {
@@ -149,8 +147,12 @@ impl Planner for TopoAstar {
                     }
                     path.reverse();
                     path.dedup();
-                    let stats = PlanStats::search(clock.elapsed_s(), it, states.len());
-                    return Ok(PlanOutcome { path, stats, tangle_free: Some(true) });
+                    // Over the length budget: the state is expanded like any other.
+                    let limit = self.cfg.tether_length;
+                    if path_within_tether_length(req, || self.space.get(scene), limit, &path)? {
+                        let stats = PlanStats::search(clock.elapsed_s(), it, states.len());
+                        return Ok(PlanOutcome { path, stats, tangle_free: Some(true) });
+                    }
                 }
             }
             for (d, &(dx, dy)) in MOVES.iter().enumerate() {

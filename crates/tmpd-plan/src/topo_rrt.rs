@@ -5,13 +5,14 @@
 //! keeps the winding vector of its branch and the veto is `max |W_hist + W_branch| < W_th`: exact,
 //! with no taut tether computed in the loop.
 
+use crate::planner::{SpaceCache, check_tether_length};
 use crate::rrt_connect::sample_in_bounds;
 use crate::tree::{Tree, steer};
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 use tmpd_geom::Vec2;
-use tmpd_topo::{DEFAULT_THRESHOLD, Veto, VetoMode, add_segment_winding};
+use tmpd_topo::{DEFAULT_THRESHOLD, TetherState, Veto, VetoMode, add_segment_winding, within_tether_length};
 
 /// Topo-RRT parameters; defaults from the paper and its code.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -32,6 +33,11 @@ pub struct TopoRrtConfig {
     /// `end` prunes the same way (today's planner, stricter than the paper's end check), so both
     /// give the same paths.
     pub veto: VetoMode,
+    /// Tether length budget (`None`: none): the taut tether of history ∪ every prefix of the path
+    /// stays within it. Pruned like the winding: each node keeps its branch's tether (a search
+    /// copy) and an extension that pulls it past the budget is not added. (A veto at the goal
+    /// alone fails: the one tree reaches the goal's region by one class only.)
+    pub tether_length: Option<f64>,
 }
 
 impl Default for TopoRrtConfig {
@@ -43,15 +49,24 @@ impl Default for TopoRrtConfig {
             restarts: 20,
             threshold: DEFAULT_THRESHOLD,
             veto: VetoMode::End,
+            tether_length: None,
         }
     }
 }
 
 /// The Topo-RRT planner.
-#[derive(Clone, Debug, Default)]
+#[derive(Debug, Default)]
 pub struct TopoRrt {
     /// Parameters.
     pub cfg: TopoRrtConfig,
+    space: SpaceCache,
+}
+
+impl TopoRrt {
+    /// A planner with these parameters.
+    pub fn new(cfg: TopoRrtConfig) -> Self {
+        Self { cfg, space: SpaceCache::default() }
+    }
 }
 
 impl Planner for TopoRrt {
@@ -75,6 +90,7 @@ impl Planner for TopoRrt {
                 expected: "a probability in [0, 1]",
             });
         }
+        check_tether_length("tether_length", self.cfg.tether_length, req)?;
         let clock = stop.start();
         let centers: Vec<Vec2> = req.scene.obstacles.iter().map(|o| o.shape.center()).collect();
         let m = centers.len();
@@ -85,6 +101,14 @@ impl Planner for TopoRrt {
         for restart in 0..=self.cfg.restarts {
             let mut tree = Tree::new(req.start);
             let mut wind: Vec<f64> = vec![0.0; m]; // node-major winding vectors of the branches
+            // Under a length budget, each node's tether.
+            let mut tethers: Vec<TetherState> = Vec::new();
+            if self.cfg.tether_length.is_some() {
+                tethers.push(match req.tether {
+                    Some(t) => t.search_copy(),
+                    None => TetherState::new(self.space.get(req.scene)?, req.start)?,
+                });
+            }
             for _ in 0..self.cfg.iterations {
                 if clock.should_stop(it) {
                     return Err(PlanError::Timeout { best: None, iterations: it, time_s: clock.elapsed_s() });
@@ -103,15 +127,33 @@ impl Planner for TopoRrt {
                 if !veto.allows_sum(&base, &w) {
                     continue;
                 }
+                let limit = self.cfg.tether_length;
+                let within = |t: &TetherState| within_tether_length(limit, t.taut_length());
+                if let Some(t) = tethers.get(n) {
+                    let mut t = t.clone();
+                    t.extend(&[to])?;
+                    if !within(&t) {
+                        continue;
+                    }
+                    tethers.push(t);
+                }
                 let i = tree.add(to, n);
                 wind.extend_from_slice(&w);
                 if to.dist(req.goal) <= step && req.scene.segment_is_free(to, req.goal, r) {
                     add_segment_winding(to, req.goal, &centers, &mut w);
-                    if veto.allows_sum(&base, &w) {
-                        let mut path = tree.path_to(i);
-                        if to != req.goal {
-                            path.push(req.goal);
+                    let mut path = tree.path_to(i);
+                    if to != req.goal {
+                        path.push(req.goal);
+                    }
+                    let last_ok = match tethers.get(i) {
+                        Some(t) => {
+                            let mut t = t.clone();
+                            t.extend(&[req.goal])?;
+                            within(&t)
                         }
+                        None => true,
+                    };
+                    if veto.allows_sum(&base, &w) && last_ok {
                         let stats = PlanStats {
                             restarts: Some(restart),
                             ..PlanStats::search(clock.elapsed_s(), it, tree.len())

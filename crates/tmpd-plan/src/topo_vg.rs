@@ -11,8 +11,12 @@
 //! takes goal states off the queue in length order: the first that passes the veto is the optimum.
 //! The paper's veto reads the tether at the end of the step only, so a partial path may wind past
 //! the threshold and back; the search is bounded by a length cap instead (a typed error when hit).
-//! Under [`VetoMode::Along`] such partial paths are pruned.
+//! Under [`VetoMode::Along`] such partial paths are pruned. Under a tether length budget, partial
+//! paths whose taut tether grows past it are pruned too, and states are keyed by their exact
+//! homotopy class instead: with equal classes the shorter partial path still dominates, since what
+//! remains depends on the tether now and not on how it got there.
 
+use crate::planner::{SpaceCache, check_tether_length};
 use crate::tangent_graph::{QueryGraph, TangentGraph};
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
 use rand::Rng;
@@ -21,7 +25,7 @@ use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 use std::sync::Arc;
 use tmpd_geom::Vec2;
-use tmpd_topo::{DEFAULT_THRESHOLD, Veto, VetoMode, add_segment_winding};
+use tmpd_topo::{DEFAULT_THRESHOLD, TetherState, Veto, VetoMode, add_segment_winding, within_tether_length};
 
 /// Topo-VG parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -41,6 +45,10 @@ pub struct TopoVgConfig {
     pub length_factor: f64,
     /// See `length_factor`.
     pub length_extra: f64,
+    /// Tether length budget (`None`: none): the taut tether of history ∪ every prefix of the path
+    /// stays within it. States then carry their tether and are told apart by the exact homotopy
+    /// key, since the taut length depends on the class, which the winding vector does not fix.
+    pub tether_length: Option<f64>,
 }
 
 impl Default for TopoVgConfig {
@@ -51,6 +59,7 @@ impl Default for TopoVgConfig {
             arc_step: 0.05,
             length_factor: 3.0,
             length_extra: 2.0,
+            tether_length: None,
         }
     }
 }
@@ -61,12 +70,13 @@ pub struct TopoVg {
     /// Parameters.
     pub cfg: TopoVgConfig,
     graph: Option<Arc<TangentGraph>>,
+    space: SpaceCache,
 }
 
 impl TopoVg {
     /// A planner with these parameters.
     pub fn new(cfg: TopoVgConfig) -> Self {
-        Self { cfg, graph: None }
+        Self { cfg, graph: None, space: SpaceCache::default() }
     }
 
     fn graph_for(&mut self, scene: &tmpd_geom::Scene, radius: f64) -> Result<Arc<TangentGraph>, PlanError> {
@@ -147,6 +157,8 @@ impl TopoVg {
         crate::planner::check_positive("threshold", self.cfg.threshold, true)?;
         crate::planner::check_positive("arc_step", self.cfg.arc_step, false)?;
         crate::planner::check_positive("length_factor", self.cfg.length_factor, false)?;
+        let limit = self.cfg.tether_length;
+        check_tether_length("tether_length", limit, req)?;
         let clock = stop.start();
         let graph = self.graph_for(req.scene, req.robot_radius)?;
         let q = graph.query(req.start, req.goal, self.cfg.arc_step.min(1.0));
@@ -161,11 +173,24 @@ impl TopoVg {
         let centers: Vec<Vec2> = req.scene.obstacles.iter().map(|o| o.shape.center()).collect();
         let m = centers.len();
         let base = req.tether.map_or_else(|| vec![0.0; m], |t| t.winding().to_vec());
-        let key = |w: &[f64]| -> Box<[i64]> { w.iter().map(|x| (x * KEY_SCALE).round() as i64).collect() };
+        // Under a length budget each state carries its tether (a search copy: the sleeve alone).
+        let mut tethers: Vec<TetherState> = Vec::new();
+        if limit.is_some() {
+            tethers.push(match req.tether {
+                Some(t) => t.search_copy(),
+                None => TetherState::new(self.space.get(req.scene)?, req.start)?,
+            });
+        }
+        let key = |w: &[f64], t: Option<&TetherState>| -> Box<[i64]> {
+            match t {
+                Some(t) => t.homotopy_key().0.iter().map(|&x| x as i64).collect(),
+                None => w.iter().map(|x| (x * KEY_SCALE).round() as i64).collect(),
+            }
+        };
         let h = |v: usize| q.points[v].dist(req.goal);
         let mut states = vec![State { vertex: 0, g: 0.0, parent: u32::MAX, edge: 0 }];
         let mut winding: Vec<f64> = base.clone();
-        let mut best: HashMap<(usize, Box<[i64]>), u32> = HashMap::from([((0, key(&base)), 0)]);
+        let mut best: HashMap<(usize, Box<[i64]>), u32> = HashMap::from([((0, key(&base, tethers.first())), 0)]);
         let mut open = BinaryHeap::from([Reverse((h(0).to_bits(), 0u32))]);
         let mut w = vec![0.0; m];
         let mut it = 0;
@@ -221,7 +246,24 @@ impl TopoVg {
                 if !allowed {
                     continue;
                 }
-                let slot = best.entry((e.to, key(&nw))).or_insert(u32::MAX);
+                let tether = match tethers.get(s) {
+                    Some(t) => {
+                        let mut t = t.clone();
+                        for &p in &e.points {
+                            t.extend(&[p])?;
+                            if !within_tether_length(limit, t.taut_length()) {
+                                allowed = false;
+                                break;
+                            }
+                        }
+                        Some(t)
+                    }
+                    None => None,
+                };
+                if !allowed {
+                    continue;
+                }
+                let slot = best.entry((e.to, key(&nw, tether.as_ref()))).or_insert(u32::MAX);
                 if *slot != u32::MAX && states[*slot as usize].g <= ng + 1e-12 {
                     continue;
                 }
@@ -232,6 +274,7 @@ impl TopoVg {
                 *slot = id;
                 states.push(State { vertex: e.to, g: ng, parent: si, edge: k as u32 });
                 winding.extend_from_slice(&nw);
+                tethers.extend(tether);
                 open.push(Reverse(((ng + h(e.to)).to_bits(), id)));
             }
         }

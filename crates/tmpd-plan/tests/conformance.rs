@@ -299,3 +299,49 @@ fn settings_a_planner_cannot_plan_with_are_typed_errors() {
         }
     }
 }
+
+#[test]
+fn every_tethered_planner_keeps_within_a_tether_length_budget() {
+    // A tether wrapped half round a post over the top; the short way on to the goal, under the
+    // post, would pull it out to ~2.4. Under a budget of 2.0 every tethered planner must come back
+    // over the top (TMPD with Topo-VG's classes among its candidates: the scripted prior's straight
+    // samples all collide here).
+    let scene = Scene::new(Bounds::square(1.0), vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.3)]);
+    let space = Arc::new(FreeSpace::new(&scene).unwrap());
+    let hist: Vec<Vec2> = (0..=40)
+        .map(|i| std::f64::consts::PI * (1.0 - i as f64 / 40.0))
+        .map(|t| Vec2::new(t.cos(), t.sin()) * 0.8)
+        .collect();
+    let tether = TetherState::from_path(space, &hist).unwrap();
+    let goal = Vec2::new(-0.6, -0.4);
+    let req = PlanRequest { scene: &scene, robot_radius: RADIUS, start: tether.end(), goal, tether: Some(&tether) };
+    let model: Arc<dyn Prior> = prior();
+    for k in PlannerKind::ALL.into_iter().filter(|k| k.is_tether_aware()) {
+        for budget in [None, Some(2.0), Some(1.0)] {
+            let mut overrides = serde_json::json!({});
+            if k == PlannerKind::Tmpd {
+                overrides["candidates"] = serde_json::json!("diffusion+topo-vg");
+            }
+            k.add_tether_length(&mut overrides, budget);
+            let mut planner = k.build(Some(model.clone()), &overrides).unwrap();
+            let out = planner.plan(&req, &StopCondition::time(30.0), &mut ChaCha8Rng::seed_from_u64(1));
+            match budget {
+                Some(limit) if limit < tether.taut_length() => match out {
+                    Err(PlanError::TetherTooLong { .. }) => {}
+                    other => panic!("{k}: a budget below the tether's length: {:?}", other.map(|o| o.path.len())),
+                },
+                _ => {
+                    let out = out.unwrap_or_else(|e| panic!("{k} under {budget:?}: {e}"));
+                    let mut after = tether.clone();
+                    after.extend(&out.path).unwrap();
+                    check_outcome(k, &req, &out, &after);
+                    let longest = tether.max_taut_length_along(&out.path).unwrap();
+                    if let Some(limit) = budget {
+                        assert!(longest <= limit * (1.0 + 1e-9), "{k}: the tether reached {longest} > {limit}");
+                        assert!(after.taut_length() < 1.0, "{k}: came back over the top");
+                    }
+                }
+            }
+        }
+    }
+}

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use tmpd_geom::{
     Bounds, Obstacle, Scene, SceneGenConfig, TrialConfig, Vec2, base_map, polyline_length, random_scene, sample_trial,
 };
-use tmpd_plan::{PlanError, PlanRequest, Planner, StopCondition, TopoAstar, TopoAstarConfig, TopoVg};
+use tmpd_plan::{PlanError, PlanRequest, Planner, StopCondition, TopoAstar, TopoAstarConfig, TopoVg, TopoVgConfig};
 use tmpd_topo::{FreeSpace, TetherState};
 
 fn plan(scene: &Scene, r: f64, start: Vec2, goal: Vec2, tether: Option<&TetherState>) -> Result<Vec<Vec2>, PlanError> {
@@ -167,4 +167,172 @@ fn the_k_best_classes_come_shortest_first_in_distinct_classes() {
     for o in &classes {
         assert_clear(&scene, &o.path, r);
     }
+}
+
+/// A post with a tether wrapped half round it over the top (anchor left, robot right) and a goal
+/// below-left: the short way on, under the post, wraps the tether on round it (|W| 0.91, allowed)
+/// and pulls it out to ~2.7; going back over the top unwinds it.
+fn wrapped_post() -> (Scene, TetherState, Vec2) {
+    let scene = Scene::new(Bounds::square(1.0), vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.3)]);
+    let space = Arc::new(FreeSpace::new(&scene).unwrap());
+    let hist: Vec<Vec2> =
+        (0..=40).map(|i| PI * (1.0 - i as f64 / 40.0)).map(|t| Vec2::new(t.cos(), t.sin()) * 0.8).collect();
+    (scene, TetherState::from_path(space, &hist).unwrap(), Vec2::new(-0.6, -0.4))
+}
+
+#[test]
+fn a_tether_length_budget_forces_the_detour_that_unwinds() {
+    let (scene, tether, goal) = wrapped_post();
+    let req = PlanRequest { scene: &scene, robot_radius: 0.05, start: tether.end(), goal, tether: Some(&tether) };
+    let stop = StopCondition::time(30.0);
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let free = TopoVg::default().plan(&req, &stop, &mut rng).unwrap().path;
+    let free_longest = tether.max_taut_length_along(&free).unwrap();
+    let start_length = tether.taut_length();
+    assert!(free_longest > 2.3 && start_length < 1.8, "{free_longest} {start_length}");
+    let budget = 2.0;
+    let mut vg = TopoVg::new(TopoVgConfig { tether_length: Some(budget), ..TopoVgConfig::default() });
+    let path = vg.plan(&req, &stop, &mut rng).unwrap().path;
+    assert_clear(&scene, &path, 0.05);
+    let longest = tether.max_taut_length_along(&path).unwrap();
+    assert!(longest <= budget, "{longest}");
+    assert!(polyline_length(&path) > polyline_length(&free) + 0.1, "the detour is longer");
+    let mut after = tether.clone();
+    after.extend(&path).unwrap();
+    assert!(after.taut_length() < 0.6, "it unwound the tether: {}", after.taut_length());
+    // It is the shortest such path: the budget rules out the first class only, so the optimum
+    // under it is the shortest path of the next class.
+    let classes = TopoVg::default().plan_classes(&req, &stop, 2).unwrap();
+    assert_eq!(polyline_length(&classes[0].path), polyline_length(&free));
+    let second = polyline_length(&classes[1].path);
+    assert!((polyline_length(&path) - second).abs() < 1e-9, "{} vs {second}", polyline_length(&path));
+    // A budget shorter than the tether is now is a typed error.
+    let mut vg = TopoVg::new(TopoVgConfig { tether_length: Some(1.0), ..TopoVgConfig::default() });
+    let e = vg.plan(&req, &stop, &mut rng).unwrap_err();
+    assert!(matches!(e, PlanError::TetherTooLong { limit: 1.0, .. }), "{e}");
+}
+
+/// An independent shortest path for tether-free queries, sharing nothing with the tangent graph:
+/// Theta* (any-angle A*: a node's parent may be any visible ancestor) over a square lattice of
+/// spacing `h`, using only the scene's exact segment test, then greedy string pulling. It returns
+/// a valid collision-free path, so its length bounds the optimum from above.
+fn any_angle_length(scene: &Scene, r: f64, s: Vec2, g: Vec2, h: f64) -> f64 {
+    use std::collections::BinaryHeap;
+    let b = scene.bounds;
+    let (nx, ny) = (((b.max.x - b.min.x) / h) as usize + 1, ((b.max.y - b.min.y) / h) as usize + 1);
+    // Nodes: the lattice, then the start and the goal.
+    let pos = |i: usize| match i {
+        i if i == nx * ny => s,
+        i if i == nx * ny + 1 => g,
+        i => Vec2::new(b.min.x + (i % nx) as f64 * h, b.min.y + (i / nx) as f64 * h),
+    };
+    let (start, goal) = (nx * ny, nx * ny + 1);
+    let near = |p: Vec2| -> Vec<usize> {
+        let (cx, cy) = (((p.x - b.min.x) / h).round() as i64, ((p.y - b.min.y) / h).round() as i64);
+        let mut out = Vec::new();
+        for dy in -2..=2 {
+            for dx in -2..=2 {
+                let (x, y) = (cx + dx, cy + dy);
+                if x >= 0 && y >= 0 && (x as usize) < nx && (y as usize) < ny {
+                    out.push(y as usize * nx + x as usize);
+                }
+            }
+        }
+        out
+    };
+    let goal_near = near(g);
+    let mut dist = vec![f64::INFINITY; nx * ny + 2];
+    let mut parent = vec![usize::MAX; nx * ny + 2];
+    let mut closed = vec![false; nx * ny + 2];
+    let mut open = BinaryHeap::new();
+    dist[start] = 0.0;
+    parent[start] = start;
+    open.push(std::cmp::Reverse((g.dist(s).to_bits(), start)));
+    let free = |a: Vec2, c: Vec2| scene.segment_is_free(a, c, r);
+    while let Some(std::cmp::Reverse((_, u))) = open.pop() {
+        if closed[u] {
+            continue;
+        }
+        closed[u] = true;
+        if u == goal {
+            break;
+        }
+        let pu = pos(u);
+        let mut nbrs = if u == start {
+            near(s)
+        } else {
+            let (x, y) = ((u % nx) as i64, (u / nx) as i64);
+            let mut v = Vec::new();
+            for (dx, dy) in [(1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1)] {
+                let (a, c) = (x + dx, y + dy);
+                if a >= 0 && c >= 0 && (a as usize) < nx && (c as usize) < ny {
+                    v.push(c as usize * nx + a as usize);
+                }
+            }
+            v
+        };
+        if goal_near.contains(&u) {
+            nbrs.push(goal);
+        }
+        for v in nbrs {
+            let pv = pos(v);
+            if closed[v] || !scene.point_is_free(pv, r) || !free(pu, pv) {
+                continue;
+            }
+            // Theta*: connect to the grandparent directly where it sees the new node.
+            let gp = parent[u];
+            let (via, d) =
+                if free(pos(gp), pv) { (gp, dist[gp] + pos(gp).dist(pv)) } else { (u, dist[u] + pu.dist(pv)) };
+            if d < dist[v] {
+                dist[v] = d;
+                parent[v] = via;
+                open.push(std::cmp::Reverse(((d + pv.dist(g)).to_bits(), v)));
+            }
+        }
+    }
+    assert!(dist[goal].is_finite(), "the lattice search reached the goal");
+    let mut path = vec![g];
+    let mut i = goal;
+    while i != start {
+        i = parent[i];
+        path.push(pos(i));
+    }
+    path.reverse();
+    // String pulling: from each kept point, jump to the farthest point it sees.
+    let mut pulled = vec![path[0]];
+    let mut i = 0;
+    while i + 1 < path.len() {
+        let j = (i + 1..path.len()).rev().find(|&j| free(path[i], path[j])).unwrap_or(i + 1);
+        pulled.push(path[j]);
+        i = j;
+    }
+    polyline_length(&pulled)
+}
+
+#[test]
+fn on_tether_free_queries_it_matches_an_independent_any_angle_search_within_one_percent() {
+    // A lattice path needs lattice points with clearance r, so it cannot use a gap only just wider
+    // than 2r that the exact optimum slips through: the check is a sandwich, the optimum at r below
+    // the lattice length at r, and that within 1 % of the optimum at r + h (paths with clearance
+    // r + h, which the lattice can follow). Ten benchmark queries on seeds no other test uses.
+    let base = base_map("dense2d").unwrap();
+    let (r, h) = (0.05, 0.005);
+    let mut checked = 0;
+    for seed in 100..200u64 {
+        let scene = random_scene(&base, &SceneGenConfig::default(), seed);
+        let trial = sample_trial(&scene, &TrialConfig::default(), seed).unwrap();
+        let (s, g) = (trial.anchor, trial.waypoints[0]);
+        let Ok(wide) = plan(&scene, r + h, s, g, None) else { continue };
+        let vg = polyline_length(&plan(&scene, r, s, g, None).unwrap());
+        let wide = polyline_length(&wide);
+        let grid = any_angle_length(&scene, r, s, g, h);
+        // Optimal: never longer than another valid path (the drawn arcs' polygons add ≤ 3e-4).
+        assert!(vg <= grid * (1.0 + 3e-4), "seed {seed}: topo-vg {vg} > any-angle {grid}");
+        assert!(grid <= wide * 1.01, "seed {seed}: any-angle {grid} more than 1 % over topo-vg at r + h {wide}");
+        checked += 1;
+        if checked == 10 {
+            break;
+        }
+    }
+    assert_eq!(checked, 10);
 }

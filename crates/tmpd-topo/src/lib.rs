@@ -6,7 +6,8 @@
 //! - [`FreeSpace`]: a scene's free space triangulated once; [`FreeSpace::homotopy_key`] gives a
 //!   path's exact homotopy class ([`HomotopyKey`], a reduced crossing word over triangle edges).
 //! - [`TetherState`]: anchor + executed history, updated incrementally; its [`TetherState::taut`]
-//!   is the taut tether (shortest homotopic path, bends on obstacles, arcs as polygon vertices).
+//!   is the taut tether (shortest homotopic path, bends on obstacles, arcs as polygon vertices);
+//!   [`TetherState::max_taut_length_along`] and [`within_tether_length`]: a tether length budget.
 //! - [`SleeveArena`]: interned sleeves, exact homotopy keys for graph searches (Topo-A*).
 //! - [`ClassKey`]: how classes are told apart (exact, or the paper's [`same_winding_class`]).
 
@@ -24,7 +25,7 @@ pub use energy::{Barrier, DEFAULT_THRESHOLD, Veto, VetoMode, is_tangled, max_abs
 pub use error::TopoError;
 pub use freespace::{FreeSpace, FreeSpaceConfig, HomotopyKey, PATH_TOLERANCE};
 pub use sleeve::SleeveArena;
-pub use tether::{TetherState, taut_tether};
+pub use tether::{TetherState, taut_tether, within_tether_length};
 pub use winding::{
     add_segment_winding, angle_turns, cut_crossing, max_abs, segment_winding, winding_number, winding_number_atan2,
     winding_vector,

@@ -173,6 +173,48 @@ impl TetherState {
     pub fn taut_length(&self) -> f64 {
         polyline_length(&self.taut())
     }
+
+    /// The longest the taut tether gets while the robot follows `path` from its position (its
+    /// length now included; a leading point equal to the position is skipped): what a tether
+    /// length budget (Kim, Bhattacharya & Kumar 2014) must hold at every instant.
+    ///
+    /// Checking the vertices is exact, not a sampling: while the robot moves along one straight
+    /// segment the taut length is `c + |p − v|` with `v` the last bend, convex in `p`, and where
+    /// the tether gains or loses a bend the old and new last bends lie on one line through `p`, so
+    /// the slope is continuous there: the length is convex along the whole segment and largest at
+    /// one of its ends. The state is unchanged.
+    pub fn max_taut_length_along(&self, path: &[Vec2]) -> Result<f64, TopoError> {
+        let mut t = self.search_copy();
+        let mut longest = t.taut_length();
+        let path = if path.first() == Some(&self.end()) { &path[1..] } else { path };
+        for &p in path {
+            t.extend(&[p])?;
+            longest = longest.max(t.taut_length());
+        }
+        Ok(longest)
+    }
+
+    /// A copy for searches that keep a tether per state: the same class, winding vector and taut
+    /// tether, at the cost of the sleeve alone, because it forgets the executed path: its
+    /// [`TetherState::history`] is the anchor, the robot's position and what is appended later.
+    pub fn search_copy(&self) -> TetherState {
+        let history = if self.history.len() > 1 { vec![self.anchor(), self.end()] } else { vec![self.anchor()] };
+        TetherState {
+            space: self.space.clone(),
+            history,
+            sleeve: self.sleeve.clone(),
+            levels: self.levels.clone(),
+            funnel: self.funnel.clone(),
+            winding: self.winding.clone(),
+        }
+    }
+}
+
+/// Whether a taut tether of `length` keeps within a length budget (`None`: no budget). The budget
+/// allows rounding of 1e-9 relative, so a planner's path at the budget passes the benchmark's
+/// check of the same length.
+pub fn within_tether_length(limit: Option<f64>, length: f64) -> bool {
+    limit.is_none_or(|l| length <= l * (1.0 + 1e-9))
 }
 
 /// The taut tether of a polyline (shortest homotopic path with the same endpoints).

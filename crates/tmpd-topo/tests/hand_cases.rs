@@ -132,3 +132,44 @@ fn grazing_paths_and_overlapping_obstacles() {
     assert!(polyline_length(&taut) < polyline_length(&around));
     assert!(taut.iter().any(|p| p.x < -0.7), "goes around the far side of the pair");
 }
+
+#[test]
+fn the_longest_the_taut_tether_gets_along_a_path_is_reached_at_a_vertex() {
+    // The taut length is convex along each straight segment, so the vertices bound it: checked
+    // against every segment cut into 50 pieces, on paths that wrap, unwrap and rewrap two posts.
+    let scene = Scene::new(
+        Bounds::square(1.0),
+        vec![Obstacle::circle(Vec2::new(-0.3, 0.0), 0.15), Obstacle::rect(Vec2::new(0.35, 0.1), Vec2::new(0.1, 0.2))],
+    );
+    let space = Arc::new(FreeSpace::new(&scene).unwrap());
+    let tether = TetherState::new(space, Vec2::new(-0.8, -0.7)).unwrap();
+    let path = [
+        (-0.8, -0.7),
+        (-0.3, 0.5),
+        (0.0, 0.0),
+        (-0.3, -0.5),
+        (-0.7, 0.2),
+        (0.1, 0.6),
+        (0.7, 0.2),
+        (0.3, -0.6),
+        (0.9, 0.7),
+    ]
+    .map(|(x, y)| Vec2::new(x, y));
+    let at_vertices = tether.max_taut_length_along(&path).unwrap();
+    let mut dense = vec![path[0]];
+    for w in path.windows(2) {
+        dense.extend((1..=50).map(|k| w[0].lerp(w[1], k as f64 / 50.0)));
+    }
+    let sampled = tether.max_taut_length_along(&dense).unwrap();
+    assert!(sampled <= at_vertices + 1e-6, "{sampled} > {at_vertices}");
+    assert!(sampled >= at_vertices - 1e-9, "the vertices are among the samples");
+    // It is the largest of the lengths after each prefix, and the state is unchanged.
+    let mut t = tether.clone();
+    let mut longest = t.taut_length();
+    for &p in &path[1..] {
+        t.extend(&[p]).unwrap();
+        longest = longest.max(t.taut_length());
+    }
+    assert!((longest - at_vertices).abs() < 1e-12);
+    assert_eq!(tether.history().len(), 1);
+}

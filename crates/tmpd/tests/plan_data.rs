@@ -257,3 +257,55 @@ fn data_refuses_a_journal_with_a_corrupt_record_instead_of_dropping_it() {
     assert!(!out.exists());
     assert!(std::fs::read_to_string(&journal).unwrap().contains("{\"index\": 0}"), "the journal is kept as it was");
 }
+
+#[test]
+fn plan_keeps_the_tether_within_a_length_budget() {
+    let d = dir("plan-budget");
+    let scene = d.join("post.json");
+    std::fs::write(&scene, r#"{"bounds": {"min": [-1, -1], "max": [1, 1]}, "obstacles": [{"type": "circle", "center": [0, 0], "radius": 0.3}]}"#).unwrap();
+    // Half a turn over the top of the post, anchor on the left, robot on the right.
+    let pts: Vec<String> = (0..=40)
+        .map(|i| std::f64::consts::PI * (1.0 - i as f64 / 40.0))
+        .map(|t| format!("[{}, {}]", 0.8 * t.cos(), 0.8 * t.sin()))
+        .collect();
+    let tether = d.join("t.json");
+    std::fs::write(&tether, format!("{{\"points\": [{}]}}", pts.join(","))).unwrap();
+    let (sc, te) = (s(&scene), s(&tether));
+    let run = |planner: &str, extra: &[&str]| {
+        let args = ["plan", "--planner", planner, "--scene", &sc, "--start", "0.8,0", "--goal", "-0.6,-0.4"];
+        tmpd(&[&args[..], &["--tether", &te], extra].concat())
+    };
+    let json = |out: &Output| -> serde_json::Value {
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let free = json(&run("topo-vg", &[]));
+    assert!(free["max_taut_length_along"].as_f64().unwrap() > 2.0, "the short way pulls the tether out");
+    assert!(free.get("within_tether_length").is_none());
+    let length = |v: &serde_json::Value| -> f64 {
+        let p = v["path"].as_array().unwrap();
+        p.windows(2)
+            .map(|w| {
+                (w[0][0].as_f64().unwrap() - w[1][0].as_f64().unwrap())
+                    .hypot(w[0][1].as_f64().unwrap() - w[1][1].as_f64().unwrap())
+            })
+            .sum()
+    };
+    for planner in ["topo-vg", "topo-astar", "topo-rrt"] {
+        let v = json(&run(planner, &["--tether-length", "2"]));
+        assert!(v["max_taut_length_along"].as_f64().unwrap() <= 2.0 + 1e-9, "{planner}: {v}");
+        assert_eq!(v["within_tether_length"], true, "{planner}");
+        assert!(length(&v) > length(&free), "{planner}: a detour");
+        assert!(v["taut_length"].as_f64().unwrap() < 1.0, "{planner}: it unwound the tether");
+    }
+    fails_with(&run("topo-vg", &["--tether-length", "1"]), "over the tether length budget 1");
+    fails_with(&run("rrt-connect", &["--tether-length", "2"]), "--tether-length needs a tethered planner");
+    fails_with(&run("topo-vg", &["--tether-length", "nan"]), "--tether-length must be a positive number");
+    fails_with(&run("topo-vg", &["--candidates", "diffusion+topo-vg"]), "--candidates needs --planner tmpd");
+    fails_with(&run("tmpd", &["--candidates", "topo-vg"]), "unknown candidate source 'topo-vg'");
+    // TMPD with Topo-VG's classes in its pool, on the shipped model.
+    let v = json(&run("tmpd", &["--candidates", "diffusion+topo-vg", "--tether-length", "2"]));
+    assert!(v["stats"]["topo_vg_candidates"].as_u64().unwrap() >= 1, "{v}");
+    assert_eq!(v["within_tether_length"], true, "{v}");
+    assert_eq!(v["tangle_free"], true);
+}

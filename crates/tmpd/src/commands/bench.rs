@@ -56,6 +56,13 @@ struct Common {
     /// Both tangle-free rates are reported either way.
     #[arg(long, value_enum, default_value = "end")]
     veto: super::VetoArg,
+    /// Tether length budget given to every tethered planner; each step is also judged on it
+    /// (`within_tether_length`). Default: none (the paper's).
+    #[arg(long)]
+    tether_length: Option<f64>,
+    /// TMPD's candidate source: `diffusion` (the paper's) or `diffusion+topo-vg`.
+    #[arg(long, default_value = "diffusion")]
+    candidates: tmpd_diffusion::Candidates,
     /// Also drag a simulated cable along every trial's executed steps and report how often it
     /// settles in the tether model's homotopy class (`tether.jsonl`, `results.json` "tether_sim").
     #[arg(long)]
@@ -113,7 +120,22 @@ fn spec(
     };
     let model =
         if planners.iter().any(|k| k.uses_model()) { Some(crate::model::load(c.model.as_deref())?) } else { None };
-    Ok(RunSpec { cfg, seed: c.seed, trials: c.trials, planners, model, sampler, jobs: c.jobs, veto: c.veto.into() })
+    if c.tether_length.is_some_and(|l| !(l > 0.0 && l.is_finite())) {
+        bail!("--tether-length must be a positive number");
+    }
+    let mut cfg = cfg;
+    cfg.tether_length = c.tether_length;
+    Ok(RunSpec {
+        cfg,
+        seed: c.seed,
+        trials: c.trials,
+        planners,
+        model,
+        sampler,
+        jobs: c.jobs,
+        veto: c.veto.into(),
+        candidates: c.candidates,
+    })
 }
 
 fn execute(spec: &RunSpec, dir: &Path, label: &str) -> Result<Vec<tmpd_bench::TrialRecord>> {

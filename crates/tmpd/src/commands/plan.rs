@@ -10,7 +10,7 @@ use tmpd_diffusion::{PlannerKind, Prior};
 use tmpd_geom::Vec2;
 use tmpd_io::{read_path, read_scene};
 use tmpd_plan::{PlanRequest, StopCondition, TopoVg, TopoVgConfig};
-use tmpd_topo::{FreeSpace, PATH_TOLERANCE, TetherState, Veto, max_abs_winding_along};
+use tmpd_topo::{FreeSpace, PATH_TOLERANCE, TetherState, Veto, max_abs_winding_along, within_tether_length};
 
 /// Topo-A*'s closed-set key on the command line.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -22,7 +22,7 @@ pub enum KeyName {
 }
 
 /// The settings the command line gives `planner` (the Topo-A* flags), with `--config` merged
-/// over them, then `--veto` (where the planner has a veto).
+/// over them, then `--veto` and `--tether-length` (where the planner has them) and `--candidates`.
 fn overrides(a: &Args) -> Result<Value> {
     let mut v = json!({});
     if a.planner == PlannerKind::TopoAstar {
@@ -41,6 +41,12 @@ fn overrides(a: &Args) -> Result<Value> {
     }
     if let Some(mode) = a.veto {
         a.planner.add_veto_mode(&mut v, mode.into());
+    }
+    if a.tether_length.is_some() {
+        a.planner.add_tether_length(&mut v, a.tether_length);
+    }
+    if let Some(c) = a.candidates {
+        v["candidates"] = json!(c);
     }
     Ok(v)
 }
@@ -102,6 +108,15 @@ pub struct Args {
     /// `{"sampler": {"samples": 100}}` for tmpd (field names as in config.json's `settings`).
     #[arg(long)]
     config: Option<String>,
+    /// Tether length budget: the taut tether of history ∪ every prefix of the path is never
+    /// longer than this (topo-vg: the shortest path under it; topo-astar, topo-rrt and tmpd veto
+    /// paths over it). MPD and RRTConnect have no tether model and refuse it.
+    #[arg(long)]
+    tether_length: Option<f64>,
+    /// tmpd only: where the back-end's candidates come from, `diffusion` (the paper's, default) or
+    /// `diffusion+topo-vg` (also Topo-VG's best classes).
+    #[arg(long)]
+    candidates: Option<tmpd_diffusion::Candidates>,
     /// topo-vg only: also print the K shortest tangle-free paths in distinct classes, shortest
     /// first (`"classes"`; fewer when fewer exist).
     #[arg(long)]
@@ -121,6 +136,15 @@ pub fn run(a: Args) -> Result<()> {
     }
     if a.classes.is_some() && a.planner != PlannerKind::TopoVg {
         bail!("--classes needs --planner topo-vg");
+    }
+    if a.candidates.is_some() && a.planner != PlannerKind::Tmpd {
+        bail!("--candidates needs --planner tmpd");
+    }
+    if a.tether_length.is_some() && !a.planner.is_tether_aware() {
+        bail!("--tether-length needs a tethered planner (topo-vg, topo-astar, topo-rrt or tmpd)");
+    }
+    if a.tether_length.is_some_and(|l| !(l > 0.0 && l.is_finite())) {
+        bail!("--tether-length must be a positive number");
     }
     if a.classes == Some(0) {
         bail!("--classes must be at least 1");
@@ -159,6 +183,7 @@ pub fn run(a: Args) -> Result<()> {
     let max_abs_winding = after.max_abs_winding();
     let veto = Veto::default();
     let along = max_abs_winding_along(tether.winding(), &out.path, space.centers());
+    let longest = tether.max_taut_length_along(&out.path).context("the planned path")?;
     let classes = match a.classes {
         Some(k) => {
             let cfg: TopoVgConfig = serde_json::from_value(planner.settings()).context("topo-vg's settings")?;
@@ -179,8 +204,14 @@ pub fn run(a: Args) -> Result<()> {
         // At every instant of the path too (issue 16), whatever the planner checked.
         "tangle_free_along": veto.allows(after.winding()) && veto.allows(&[along]),
         "max_abs_winding_along": along,
+        "taut_length": after.taut_length(),
+        // The longest the taut tether got along the path (the length budget's measure).
+        "max_taut_length_along": longest,
         "stats": out.stats,
     });
+    if a.tether_length.is_some() {
+        result["within_tether_length"] = json!(within_tether_length(a.tether_length, longest));
+    }
     if let Some(paths) = classes {
         result["classes"] = json!(paths);
     }
