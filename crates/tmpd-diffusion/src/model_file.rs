@@ -96,6 +96,9 @@ impl ModelConfig {
     }
 }
 
+const SHIPPED_WEIGHTS: &[u8] = include_bytes!("../../../models/dense2d.safetensors");
+const SHIPPED_CONFIG: &str = include_str!("../../../models/dense2d.json");
+
 /// A loaded model: the network, its schedule and normaliser.
 pub struct DiffusionModel {
     /// The configuration it was loaded with.
@@ -118,6 +121,12 @@ impl DiffusionModel {
         let net = InferenceUnet::new(&net)?;
         let schedule = NoiseSchedule::exponential(&config.schedule);
         Ok(Self { config, schedule, net })
+    }
+
+    /// The shipped model (`models/dense2d.*`: trained by `tmpd train` on the `dense2d` expert data),
+    /// embedded in the library so that every front end plans with it and nothing is downloaded.
+    pub fn shipped() -> Result<Self, DiffusionError> {
+        Self::from_bytes(SHIPPED_WEIGHTS, SHIPPED_CONFIG)
     }
 
     /// The normaliser.

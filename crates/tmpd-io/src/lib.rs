@@ -72,6 +72,13 @@ pub fn read_text(kind: &'static str, path: &Path) -> Result<String, IoError> {
     std::fs::read_to_string(path).map_err(|source| IoError::Read { kind, path: path.into(), source })
 }
 
+/// Reads a model's files: `file` (`model.safetensors`) and the `model.json` beside it.
+pub fn read_model_files(file: &Path) -> Result<(Vec<u8>, String), IoError> {
+    let weights =
+        std::fs::read(file).map_err(|source| IoError::Read { kind: "model file", path: file.into(), source })?;
+    Ok((weights, read_text("model config", &file.with_extension("json"))?))
+}
+
 /// Reads a scene file; errors name the file and the field.
 pub fn read_scene(path: &Path) -> Result<Scene, IoError> {
     let kind = "scene file";

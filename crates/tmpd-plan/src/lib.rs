@@ -13,6 +13,7 @@
 pub mod backend;
 mod error;
 mod planner;
+mod query;
 mod rrt_connect;
 mod tangent_graph;
 mod topo_astar;
@@ -23,6 +24,7 @@ mod tree;
 pub use backend::{BackendConfig, ClassScore, Selection};
 pub use error::PlanError;
 pub use planner::{PlanOutcome, PlanRequest, PlanStats, Planner, StopClock, StopCondition};
+pub use query::{QueryReport, judge};
 pub use rrt_connect::{RrtConnect, RrtConnectConfig};
 pub use tangent_graph::TangentGraph;
 pub use topo_astar::{TopoAstar, TopoAstarConfig};

@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 use std::sync::Arc;
-use tmpd_geom::Vec2;
+use tmpd_geom::{Vec2, polyline_length};
 use tmpd_topo::{DEFAULT_THRESHOLD, TetherState, Veto, VetoMode, add_segment_winding, within_tether_length};
 
 /// Topo-VG parameters.
@@ -41,7 +41,8 @@ pub struct TopoVgConfig {
     /// arc's circumscribed polygon, longer than the arc by a factor tan(δ/2)/(δ/2) ≤ 1.0003.
     pub arc_step: f64,
     /// The search gives up on paths longer than `length_factor` × the shortest path of any class
-    /// plus `length_extra` (a typed error then: no tangle-free path that short).
+    /// plus `length_extra`, or than walking the history back to the anchor and on to the goal,
+    /// whichever is longer (a typed error then: no tangle-free path that short).
     pub length_factor: f64,
     /// See `length_factor`.
     pub length_extra: f64,
@@ -168,7 +169,18 @@ impl TopoVg {
         let Some(free_length) = shortest_any_class(&q) else {
             return Err(PlanError::SearchExhausted { expanded: 0, states: q.points.len() });
         };
-        let cap = self.cfg.length_factor * free_length + self.cfg.length_extra.max(0.0);
+        // Walking the history back to the anchor unwinds every turn it made (and every instant of
+        // it was allowed once), and the anchor's tether is empty: that walk and the shortest way on
+        // from the anchor bound the optimum, so the cap never cuts off the only tangle-free class.
+        let mut cap = self.cfg.length_factor * free_length + self.cfg.length_extra.max(0.0);
+        if let Some(t) =
+            req.tether.filter(|t| t.history().len() > 1 && req.scene.point_is_free(t.anchor(), req.robot_radius))
+        {
+            let home = graph.query(t.anchor(), req.goal, self.cfg.arc_step.min(1.0));
+            if let Some(onward) = shortest_any_class(&home) {
+                cap = cap.max(polyline_length(t.history()) + onward + 1e-6);
+            }
+        }
         let veto = Veto::new(self.cfg.threshold);
         let centers: Vec<Vec2> = req.scene.obstacles.iter().map(|o| o.shape.center()).collect();
         let m = centers.len();

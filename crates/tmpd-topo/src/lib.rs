@@ -16,6 +16,7 @@ mod energy;
 mod error;
 mod freespace;
 mod funnel;
+mod report;
 mod sleeve;
 mod tether;
 mod winding;
@@ -24,6 +25,7 @@ pub use class::{ClassKey, same_winding_class, winding_cell};
 pub use energy::{Barrier, DEFAULT_THRESHOLD, Veto, VetoMode, is_tangled, max_abs_winding_along};
 pub use error::TopoError;
 pub use freespace::{FreeSpace, FreeSpaceConfig, HomotopyKey, PATH_TOLERANCE};
+pub use report::{PathReport, path_report};
 pub use sleeve::SleeveArena;
 pub use tether::{TetherState, taut_tether, within_tether_length};
 pub use winding::{

@@ -9,8 +9,8 @@ use std::sync::Arc;
 use tmpd_diffusion::{PlannerKind, Prior};
 use tmpd_geom::Vec2;
 use tmpd_io::{read_path, read_scene};
-use tmpd_plan::{PlanRequest, StopCondition, TopoVg, TopoVgConfig};
-use tmpd_topo::{FreeSpace, PATH_TOLERANCE, TetherState, Veto, max_abs_winding_along, within_tether_length};
+use tmpd_plan::{PlanRequest, StopCondition, TopoVg, TopoVgConfig, judge};
+use tmpd_topo::{DEFAULT_THRESHOLD, FreeSpace, PATH_TOLERANCE, TetherState};
 
 /// Topo-A*'s closed-set key on the command line.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -178,12 +178,7 @@ pub fn run(a: Args) -> Result<()> {
     let out = planner
         .plan(&req, &StopCondition::time(a.timeout), &mut rng)
         .with_context(|| format!("{} found no path", planner.name()))?;
-    let mut after = tether.clone();
-    after.extend(&out.path).context("the planned path")?;
-    let max_abs_winding = after.max_abs_winding();
-    let veto = Veto::default();
-    let along = max_abs_winding_along(tether.winding(), &out.path, space.centers());
-    let longest = tether.max_taut_length_along(&out.path).context("the planned path")?;
+    let report = judge(planner.name(), &tether, out, DEFAULT_THRESHOLD, a.tether_length).context("the planned path")?;
     let classes = match a.classes {
         Some(k) => {
             let cfg: TopoVgConfig = serde_json::from_value(planner.settings()).context("topo-vg's settings")?;
@@ -195,23 +190,7 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => None,
     };
-    let mut result = json!({
-        "planner": planner.name(),
-        "path": out.path.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
-        "time_s": out.stats.time_s,
-        "tangle_free": veto.allows(after.winding()),
-        "max_abs_winding": max_abs_winding,
-        // At every instant of the path too (issue 16), whatever the planner checked.
-        "tangle_free_along": veto.allows(after.winding()) && veto.allows(&[along]),
-        "max_abs_winding_along": along,
-        "taut_length": after.taut_length(),
-        // The longest the taut tether got along the path (the length budget's measure).
-        "max_taut_length_along": longest,
-        "stats": out.stats,
-    });
-    if a.tether_length.is_some() {
-        result["within_tether_length"] = json!(within_tether_length(a.tether_length, longest));
-    }
+    let mut result = serde_json::to_value(&report)?;
     if let Some(paths) = classes {
         result["classes"] = json!(paths);
     }
