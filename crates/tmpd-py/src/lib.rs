@@ -362,7 +362,7 @@ impl PyPlanner {
         timeout: f64,
     ) -> PyResult<(String, Bound<'py, PyBytes>)> {
         let (start, goal) = (point("start", start)?, point("goal", goal)?);
-        if !(timeout > 0.0) {
+        if timeout.is_nan() || timeout <= 0.0 {
             return Err(invalid(format!("timeout {timeout} is not a positive number of seconds")));
         }
         // The query first, as the command line checks it: its errors name the start and goal.
@@ -374,20 +374,29 @@ impl PyPlanner {
             None => TetherState::new(scene.space()?, start).map_err(|e| invalid(chain(&e)))?,
         };
         let (threshold, limit) = (self.threshold, self.tether_length);
-        let report = released(py, || {
+        let mut report = released(py, || {
             let mut planner = self.planner.lock().map_err(|_| error(OTHER, "the planner is poisoned", json!({})))?;
             let req = PlanRequest { scene: &scene.scene, robot_radius, start, goal, tether: Some(&tether) };
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             let out = planner.plan(&req, &StopCondition::time(timeout), &mut rng).map_err(|e| plan_error(&e))?;
             judge(planner.name(), &tether, out, threshold, limit).map_err(|e| plan_error(&e))
         })?;
-        let path: Vec<Vec2> = report.path.iter().map(|&[x, y]| Vec2::new(x, y)).collect();
-        let mut v = serde_json::to_value(&report).map_err(|e| error(OTHER, e, json!({})))?;
-        if let Some(o) = v.as_object_mut() {
-            o.remove("path");
-        }
-        Ok((v.to_string(), to_bytes(py, &path)))
+        // The path crosses as bytes, the rest as JSON.
+        let path: Vec<Vec2> = std::mem::take(&mut report.path).iter().map(|&[x, y]| Vec2::new(x, y)).collect();
+        let text = serde_json::to_string(&report).map_err(|e| error(OTHER, e, json!({})))?;
+        Ok((text, to_bytes(py, &path)))
     }
+}
+
+/// A benchmark trial on `scene` (`tmpd bench`'s sampler: an anchor and `waypoints` goals, each
+/// reachable, spread out): the anchor and the goals, flattened.
+#[pyfunction]
+fn sample_trial<'py>(py: Python<'py>, scene: &PyScene, seed: u64, waypoints: usize) -> PyResult<Bound<'py, PyBytes>> {
+    let cfg = tmpd_geom::TrialConfig { waypoints, ..Default::default() };
+    let t = tmpd_geom::sample_trial(&scene.scene, &cfg, seed).map_err(|e| invalid(chain(&e)))?;
+    let mut pts = vec![t.anchor];
+    pts.extend(t.waypoints);
+    Ok(to_bytes(py, &pts))
 }
 
 /// The registry's planner names.
@@ -436,6 +445,7 @@ fn _tmpd(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(homotopy_key, m)?)?;
     m.add_function(wrap_pyfunction!(topo, m)?)?;
     m.add_function(wrap_pyfunction!(planners, m)?)?;
+    m.add_function(wrap_pyfunction!(sample_trial, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_cable, m)?)?;
     Ok(())
 }

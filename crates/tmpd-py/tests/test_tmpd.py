@@ -234,3 +234,20 @@ def test_the_cable_settles_in_the_tether_models_class():
     np.testing.assert_allclose(r["cable"][0], hist[0], atol=1e-9)
     with pytest.raises(tmpd.InvalidInput, match="cable config"):
         tmpd.simulate_cable(scene, hist, particle=3)
+
+
+def test_a_lifelong_trial_runs_from_python():
+    scene = tmpd.Scene.random(seed=1)
+    anchor, goals = tmpd.sample_trial(scene, seed=1)
+    assert anchor.shape == (2,) and goals.shape == (5, 2)
+    again = tmpd.sample_trial(scene, seed=1)
+    np.testing.assert_array_equal(again[1], goals)
+    tether = tmpd.TetherState(scene, anchor)
+    planner = tmpd.Planner("topo-vg")
+    for k, goal in enumerate(goals):
+        r = planner.plan(scene, tether.end, goal, tether=tether, seed=k)
+        tether.append(r.path)
+        assert r.tangle_free and np.allclose(tether.end, goal)
+    assert not tether.is_tangled()
+    with pytest.raises(tmpd.InvalidInput):
+        tmpd.TetherState(scene, (5.0, 5.0))  # an anchor outside the bounds

@@ -39,6 +39,7 @@ __all__ = [
     "topo",
     "plan",
     "planners",
+    "sample_trial",
     "simulate_cable",
     "DEFAULT_THRESHOLD",
 ]
@@ -363,7 +364,8 @@ class Planner:
         s, g = _point(start, "start"), _point(goal, "goal")
         report, path = _native(self._p.plan, scene._s, s, g, t, float(robot_radius), int(seed), float(timeout))
         r = json.loads(report)
-        return PlanResult(path=_array(path), **r)
+        r["path"] = _array(path)
+        return PlanResult(**r)
 
     def __repr__(self) -> str:
         return f"Planner({self.name!r})"
@@ -389,6 +391,13 @@ def plan(
     comes back. For many queries, build one :class:`Planner` and call its ``plan``.
     """
     return Planner(planner, model=model, **config).plan(scene, start, goal, tether, robot_radius, seed, timeout)
+
+
+def sample_trial(scene: Scene, seed: int = 0, waypoints: int = 5) -> Tuple[np.ndarray, np.ndarray]:
+    """A lifelong trial on ``scene`` as ``tmpd bench`` samples them: the anchor (shape ``(2,)``)
+    and ``waypoints`` goals (shape ``(waypoints, 2)``), each reachable by the robot, spread out."""
+    pts = _array(_native(_tmpd.sample_trial, scene._s, int(seed), int(waypoints)))
+    return pts[0], pts[1:]
 
 
 def planners() -> List[str]:
