@@ -11,6 +11,7 @@
 mod error;
 pub mod figures;
 pub mod lifelong;
+pub mod ompl;
 pub mod render;
 pub mod report;
 pub mod runner;

@@ -226,3 +226,135 @@ fn a_figure_never_fails_the_benchmark() {
         assert!(out.join(file).exists(), "{file}: {text}");
     }
 }
+
+/// One planner's block of an OMPL benchmark log, read by the grammar `ompl_benchmark_statistics`
+/// reads it with.
+struct OmplPlanner {
+    name: String,
+    common: Vec<String>,
+    properties: Vec<String>,
+    runs: Vec<Vec<String>>,
+}
+
+fn parse_ompl(text: &str) -> (String, Vec<OmplPlanner>) {
+    let mut lines = text.lines();
+    let mut next = || lines.next().expect("the log ends early").to_string();
+    let count = |l: &str, tail: &str| -> usize {
+        assert!(l.ends_with(tail), "'{l}' should end with '{tail}'");
+        l.split_whitespace().next().unwrap().parse().unwrap()
+    };
+    assert_eq!(next().split_whitespace().nth(1), Some("version"));
+    let experiment = next();
+    let name = experiment.strip_prefix("Experiment ").expect("Experiment line").to_string();
+    let props = count(&next(), "experiment properties");
+    for _ in 0..props {
+        let l = next();
+        let (lhs, _) = l.split_once(" = ").expect("name TYPE = value");
+        assert_eq!(lhs.split(' ').count(), 2, "{l}");
+    }
+    assert!(next().starts_with("Running on "));
+    assert!(next().starts_with("Starting at "));
+    for _ in 0..2 {
+        assert_eq!(next(), "<<<|");
+        while next() != "|>>>" {}
+    }
+    assert!(next().ends_with("is the random seed"));
+    assert!(next().ends_with("seconds per run"));
+    assert!(next().ends_with("MB per run"));
+    assert!(next().ends_with("seconds spent to collect the data"));
+    assert_eq!(count(&next(), "enum type"), 1);
+    let status = next();
+    assert!(status.starts_with("status|Unknown status|") && status.split('|').count() == 11, "{status}");
+    let planners = count(&next(), "planners");
+    let mut out = Vec::new();
+    for _ in 0..planners {
+        let name = next();
+        let n = count(&next(), "common properties");
+        let common: Vec<String> = (0..n).map(|_| next()).collect();
+        let n = count(&next(), "properties for each run");
+        let properties: Vec<String> = (0..n).map(|_| next()).collect();
+        let n = count(&next(), "runs");
+        let runs: Vec<Vec<String>> = (0..n)
+            .map(|_| {
+                let l = next();
+                assert!(l.ends_with("; "), "a run line ends with '; ': {l}");
+                l.split("; ").map(str::to_string).take(properties.len()).collect()
+            })
+            .collect();
+        assert_eq!(next(), ".");
+        out.push(OmplPlanner { name, common, properties, runs });
+    }
+    (name, out)
+}
+
+#[test]
+fn a_benchmark_writes_an_ompl_log_that_reads_back_step_by_step() {
+    let d = dir("ompl");
+    let out = d.join("run");
+    let log = d.join("run.log");
+    ok(&tmpd(&[&LIFELONG[..], &["--out", &s(&out), "--no-figures", "--ompl-log", &s(&log)]].concat()));
+    let text = std::fs::read_to_string(&log).unwrap();
+    let (name, planners) = parse_ompl(&text);
+    assert_eq!(name, "tmpd-run");
+    let records: Vec<serde_json::Value> = std::fs::read_to_string(out.join("trials.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(planners.len(), 2);
+    for p in &planners {
+        let planner = p.name.strip_prefix("tmpd_").unwrap();
+        assert!(p.common.iter().all(|c| c.contains(" = ") && c.split(" = ").next().unwrap().split(' ').count() == 2));
+        for want in [
+            "time REAL",
+            "solved BOOLEAN",
+            "status ENUM",
+            "solution length REAL",
+            "tangle_free BOOLEAN",
+            "trial INTEGER",
+            "step INTEGER",
+        ] {
+            assert!(p.properties.iter().any(|x| x == want), "{planner}: no '{want}'");
+        }
+        let col = |name: &str| p.properties.iter().position(|x| x.starts_with(name)).unwrap();
+        // One run per planning step, in trial order, with the step's own figures.
+        let steps: Vec<(&serde_json::Value, usize, &serde_json::Value)> = records
+            .iter()
+            .filter(|r| r["planner"] == planner)
+            .flat_map(|r| r["steps"].as_array().unwrap().iter().enumerate().map(move |(k, st)| (r, k, st)))
+            .collect();
+        assert_eq!(p.runs.len(), steps.len(), "{planner}");
+        for (run, (rec, k, st)) in p.runs.iter().zip(steps) {
+            assert_eq!(run.len(), p.properties.len());
+            assert_eq!(run[col("trial ")], rec["trial"].to_string());
+            assert_eq!(run[col("step ")], k.to_string());
+            assert_eq!(run[col("time ")].parse::<f64>().unwrap(), st["time_s"].as_f64().unwrap());
+            let solved = st["reached"] == true && st["collision_free"] == true;
+            assert_eq!(run[col("solved ")], if solved { "1" } else { "0" });
+            assert_eq!(run[col("status ")], if solved { "6" } else { run[col("status ")].as_str() });
+            assert_eq!(run[col("tangle_free ")], if st["tangle_free"] == true { "1" } else { "0" });
+        }
+    }
+    // The same log from the finished run, but for its date line.
+    let again = d.join("again.log");
+    ok(&tmpd(&["bench", "export-ompl", &s(&out), &s(&again)]));
+    let strip = |t: &str| t.lines().filter(|l| !l.starts_with("Starting at")).collect::<Vec<_>>().join("\n");
+    assert_eq!(strip(&std::fs::read_to_string(&again).unwrap()), strip(&text));
+    fails_with(&tmpd(&["bench", "export-ompl", &s(&d.join("nothing")), &s(&again)]), "cannot read run config");
+    // OMPL's own script, where Debian's ompl-demos installs it (bench/peers/ompl_planner_arena.sh).
+    let script = std::path::Path::new("/usr/bin/ompl_benchmark_statistics");
+    if !script.exists() {
+        eprintln!("skipping the check with OMPL's own script: {} is not installed", script.display());
+        return;
+    }
+    let db = d.join("results.db");
+    let status = std::process::Command::new("python3").arg(script).arg(&log).arg("-d").arg(&db).status().unwrap();
+    assert!(status.success());
+    let count = std::process::Command::new("python3")
+        .args(["-c", "import sqlite3,sys; c=sqlite3.connect(sys.argv[1]); print(c.execute('select count(*), count(tangle_free), count(trial) from runs').fetchone())"])
+        .arg(&db)
+        .output()
+        .unwrap();
+    let total: usize = planners.iter().map(|p| p.runs.len()).sum();
+    assert_eq!(String::from_utf8_lossy(&count.stdout).trim(), format!("({total}, {total}, {total})"));
+}

@@ -26,6 +26,14 @@ enum Which {
     Single(Common),
     /// TMPD's sampler settings swept one at a time (Table III).
     Ablation(Ablation),
+    /// Writes an existing run (`DIR/config.json`, `DIR/trials.jsonl`) as an OMPL benchmark log,
+    /// for `ompl_benchmark_statistics` and Planner Arena.
+    ExportOmpl {
+        /// The run's folder.
+        dir: PathBuf,
+        /// The log to write.
+        file: PathBuf,
+    },
 }
 
 #[derive(clap::Args)]
@@ -63,6 +71,9 @@ struct Common {
     /// TMPD's candidate source: `diffusion` (the paper's) or `diffusion+topo-vg`.
     #[arg(long, default_value = "diffusion")]
     candidates: tmpd_diffusion::Candidates,
+    /// Also write the run as an OMPL benchmark log (one run per planning step) to this file.
+    #[arg(long)]
+    ompl_log: Option<PathBuf>,
     /// Also drag a simulated cable along every trial's executed steps and report how often it
     /// settles in the tether model's homotopy class (`tether.jsonl`, `results.json` "tether_sim").
     #[arg(long)]
@@ -89,7 +100,44 @@ pub fn run(a: Args) -> Result<()> {
             lifelong(&c, &PlannerKind::TABLE_I, cfg)
         }
         Which::Ablation(a) => ablation(&a),
+        Which::ExportOmpl { dir, file } => export_ompl(&dir, &file),
     }
+}
+
+/// `tmpd bench export-ompl DIR FILE`.
+fn export_ompl(dir: &Path, file: &Path) -> Result<()> {
+    let config_path = dir.join("config.json");
+    let config: serde_json::Value = serde_json::from_str(&tmpd_io::read_text("run config", &config_path)?)
+        .with_context(|| format!("invalid {}", config_path.display()))?;
+    let trials = dir.join("trials.jsonl");
+    let mut records = Vec::new();
+    for (i, line) in tmpd_io::read_text("trials file", &trials)?.lines().enumerate() {
+        let rec: tmpd_bench::TrialRecord = serde_json::from_str(line)
+            .with_context(|| format!("{} line {} is not a valid record", trials.display(), i + 1))?;
+        records.push(rec);
+    }
+    // The run started about when it wrote its config.
+    let mut at = tmpd_bench::ompl::Provenance::here();
+    if let Some(t) = std::fs::metadata(&config_path).and_then(|m| m.modified()).ok() {
+        at.started = t.duration_since(std::time::UNIX_EPOCH).map_or(at.started, |d| d.as_secs());
+    }
+    write_ompl(dir, &config, &records, file, &at)
+}
+
+/// Writes `records` of the run in `dir` as an OMPL log at `file`.
+fn write_ompl(
+    dir: &Path,
+    config: &serde_json::Value,
+    records: &[tmpd_bench::TrialRecord],
+    file: &Path,
+    at: &tmpd_bench::ompl::Provenance,
+) -> Result<()> {
+    let name = format!("tmpd-{}", dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default());
+    let text = tmpd_bench::ompl::log(&name, config, records, at)?;
+    write_text_atomic(file, &text)?;
+    let steps: usize = records.iter().map(|r| r.steps.len()).sum();
+    println!("OMPL log: {} ({steps} runs)", file.display());
+    Ok(())
 }
 
 fn progress_bar(label: &str) -> ProgressBar {
@@ -152,6 +200,9 @@ fn lifelong(c: &Common, default_planners: &[PlannerKind], cfg: LifelongConfig) -
     let spec = spec(c, default_planners, cfg, None)?;
     let records = execute(&spec, &c.out, "trials")?;
     print!("{}", std::fs::read_to_string(c.out.join("table.md"))?);
+    if let Some(file) = &c.ompl_log {
+        write_ompl(&c.out, &spec.config_json(), &records, file, &tmpd_bench::ompl::Provenance::here())?;
+    }
     if c.simulate_tether {
         let bar = progress_bar("cable");
         let summary =
@@ -226,7 +277,13 @@ fn ablation(a: &Ablation) -> Result<()> {
             let sampler = with_field(&SamplerConfig::tmpd(), field, value)?;
             let same = runs.iter().find(|r| r.0 == sampler).map(|r| r.1.clone());
             let spec = spec(
-                &Common { planners: c.planners.clone(), out: c.out.clone(), model: c.model.clone(), ..*c },
+                &Common {
+                    planners: c.planners.clone(),
+                    out: c.out.clone(),
+                    model: c.model.clone(),
+                    ompl_log: None,
+                    ..*c
+                },
                 &[PlannerKind::Tmpd],
                 LifelongConfig::default(),
                 Some(sampler.clone()),
