@@ -85,6 +85,12 @@ pub enum BenchError {
         /// plotters' description.
         reason: String,
     },
+    /// `tmpd bench merge`: the shards cannot be merged into one run (what is wrong says why).
+    #[error("cannot merge the shards: {what}")]
+    Merge {
+        /// What is wrong (naming the folder, the trial or the shard).
+        what: String,
+    },
     /// A worker thread panicked.
     #[error("a trial thread panicked")]
     ThreadPanicked,

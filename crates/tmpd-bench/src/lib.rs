@@ -19,5 +19,5 @@ pub mod tether;
 
 pub use error::BenchError;
 pub use lifelong::{LifelongConfig, StepRecord, TrialRecord, run_trial};
-pub use runner::{RunSpec, run};
+pub use runner::{RunSpec, Shard, merge, run};
 pub use tmpd_diffusion::PlannerKind;

@@ -33,12 +33,50 @@ pub struct RunSpec {
     pub veto: VetoMode,
     /// TMPD's candidate source (default: the paper's, diffusion only).
     pub candidates: Candidates,
+    /// Runs only the trials whose index ≡ `index` (mod `count`) (`tmpd bench --shard I/N`);
+    /// `tmpd bench merge` puts the shards back together.
+    pub shard: Option<Shard>,
     /// Trials run at once: `None` runs the classical planners' trials on all threads and the
     /// diffusion planners' one at a time (each uses every core, as the timing targets assume).
     pub jobs: Option<usize>,
 }
 
+/// One shard of a run: trials `i` with `i % count == index`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Shard {
+    /// This shard, from 0.
+    pub index: usize,
+    /// How many shards.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Whether trial `i` is this shard's.
+    pub fn has(&self, i: usize) -> bool {
+        i % self.count == self.index
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    /// `I/N` with `0 ≤ I < N`.
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let bad = || format!("expected a shard I/N with 0 <= I < N, got '{s}'");
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
 impl RunSpec {
+    /// The trials this run (or shard) runs.
+    pub fn trial_indices(&self) -> Vec<usize> {
+        (0..self.trials).filter(|&i| self.shard.is_none_or(|s| s.has(i))).collect()
+    }
+
     /// Builds planner `k` from the registry, with the run's sampler for the diffusion planners.
     pub fn planner(&self, k: PlannerKind) -> Result<Box<dyn Planner + Send>> {
         let mut overrides = match (&self.sampler, k.uses_model()) {
@@ -58,7 +96,7 @@ impl RunSpec {
 
     /// The configuration as recorded in `config.json` and `results.json`.
     pub fn config_json(&self) -> serde_json::Value {
-        json!({
+        let mut v = json!({
             "seed": self.seed,
             "trials": self.trials,
             "planners": self.planners.iter().map(|k| k.name()).collect::<Vec<_>>(),
@@ -74,7 +112,11 @@ impl RunSpec {
                 (k.name().to_string(), settings)
             }).collect::<serde_json::Map<_, _>>(),
             "model": self.model.as_ref().map(|m| serde_json::to_value(&m.config).unwrap_or_default()),
-        })
+        });
+        if let Some(shard) = self.shard {
+            v["shard"] = json!(shard);
+        }
+        v
     }
 }
 
@@ -102,14 +144,15 @@ pub fn run(spec: &RunSpec, dir: &Path, progress: &(dyn Fn(usize, usize) + Sync))
     }
     let jsonl = dir.join("trials.jsonl");
     let (journal, mut records) = resume(&jsonl)?;
-    records.retain(|r| spec.planners.contains(&r.planner) && r.trial < spec.trials);
+    let trials = spec.trial_indices();
+    records.retain(|r| spec.planners.contains(&r.planner) && trials.contains(&r.trial));
     let todo: Vec<(PlannerKind, usize)> = spec
         .planners
         .iter()
-        .flat_map(|&k| (0..spec.trials).map(move |i| (k, i)))
+        .flat_map(|&k| trials.iter().map(move |&i| (k, i)))
         .filter(|&(k, i)| !records.iter().any(|r| r.planner == k && r.trial == i))
         .collect();
-    let total = spec.planners.len() * spec.trials;
+    let total = spec.planners.len() * trials.len();
     let sink = Mutex::new((records.len(), Vec::new()));
     progress(records.len(), total);
     let one = |&(k, i): &(PlannerKind, usize)| -> Result<()> {
@@ -140,9 +183,19 @@ pub fn run(spec: &RunSpec, dir: &Path, progress: &(dyn Fn(usize, usize) + Sync))
 
 /// `results.json` and `table.md` from the records.
 pub fn write_results(spec: &RunSpec, dir: &Path, records: &[TrialRecord]) -> Result<()> {
-    let summaries = summarize_all(records, spec.cfg.smoothness_points);
+    write_results_of(&spec.config_json(), spec.cfg.smoothness_points, dir, records)
+}
+
+/// `results.json` and `table.md` of a run whose `config.json` is `config`.
+fn write_results_of(
+    config: &serde_json::Value,
+    smoothness_points: usize,
+    dir: &Path,
+    records: &[TrialRecord],
+) -> Result<()> {
+    let summaries = summarize_all(records, smoothness_points);
     let results = json!({
-        "config": spec.config_json(),
+        "config": config,
         "planners": summaries,
         "definitions": {
             "reach": "fraction of trials in which every step's path reached its goal and kept the planner's robot radius clear of every obstacle (exact segment test)",
@@ -160,4 +213,93 @@ pub fn write_results(spec: &RunSpec, dir: &Path, records: &[TrialRecord]) -> Res
     write_text_atomic(&path, &text)?;
     write_text_atomic(&dir.join("table.md"), &table_md(&summaries))?;
     Ok(())
+}
+
+/// `tmpd bench merge`: puts the shards in `dirs` (each a `tmpd bench --shard I/N` folder) back
+/// into one run in `out` — `config.json` (without the shard), `trials.jsonl`, `results.json`,
+/// `table.md` — after checking that they share one configuration, that every shard `0..N` is there
+/// once, and that together they hold every trial of every planner exactly once. Returns the
+/// records, sorted by planner then trial, the order of an unsharded run's results.
+pub fn merge(out: &Path, dirs: &[std::path::PathBuf]) -> Result<Vec<TrialRecord>> {
+    let err = |what: String| BenchError::Merge { what };
+    let mut config: Option<serde_json::Value> = None;
+    let mut seen: Vec<Option<&Path>> = Vec::new();
+    let mut records: Vec<TrialRecord> = Vec::new();
+    for dir in dirs {
+        let path = dir.join("config.json");
+        let text = tmpd_io::read_text("shard config", &path)?;
+        let mut c: serde_json::Value =
+            serde_json::from_str(&text).map_err(|source| BenchError::Json { path: path.clone(), source })?;
+        let shard: Shard = c
+            .as_object_mut()
+            .and_then(|o| o.remove("shard"))
+            .and_then(|s| serde_json::from_value(s).ok())
+            .ok_or_else(|| err(format!("{} is not a shard (its config.json has no \"shard\")", dir.display())))?;
+        match &config {
+            None => config = Some(c),
+            Some(first) if *first != c => {
+                return Err(err(format!("{} has another configuration than {}", dir.display(), dirs[0].display())));
+            }
+            Some(_) => {}
+        }
+        if seen.is_empty() {
+            seen = vec![None; shard.count];
+        }
+        if shard.count != seen.len() {
+            return Err(err(format!("{} is a shard of {}, the first of {}", dir.display(), shard.count, seen.len())));
+        }
+        if let Some(other) = seen[shard.index] {
+            return Err(err(format!(
+                "{} and {} are both shard {}/{}",
+                other.display(),
+                dir.display(),
+                shard.index,
+                shard.count
+            )));
+        }
+        seen[shard.index] = Some(dir);
+        let (_, mine) = resume(&dir.join("trials.jsonl"))?;
+        if let Some(r) = mine.iter().find(|r| !shard.has(r.trial)) {
+            return Err(err(format!(
+                "{} holds trial {}, not of its shard {}/{}",
+                dir.display(),
+                r.trial,
+                shard.index,
+                shard.count
+            )));
+        }
+        records.extend(mine);
+    }
+    let config = config.ok_or_else(|| err("no shard given".into()))?;
+    if let Some(i) = seen.iter().position(Option::is_none) {
+        return Err(err(format!("shard {i}/{} is missing", seen.len())));
+    }
+    let trials = config["trials"].as_u64().unwrap_or(0) as usize;
+    let planners: Vec<PlannerKind> = serde_json::from_value(config["planners"].clone())
+        .map_err(|source| BenchError::Json { path: dirs[0].join("config.json"), source })?;
+    records.sort_by_key(|r| (r.planner, r.trial));
+    for w in records.windows(2) {
+        if (w[0].planner, w[0].trial) == (w[1].planner, w[1].trial) {
+            return Err(err(format!("trial {} of {} is in two shards", w[0].trial, w[0].planner)));
+        }
+    }
+    for &k in &planners {
+        if let Some(i) = (0..trials).find(|&i| !records.iter().any(|r| r.planner == k && r.trial == i)) {
+            return Err(err(format!("trial {i} of {k} is in no shard (an unfinished shard: rerun it to resume)")));
+        }
+    }
+    std::fs::create_dir_all(out).map_err(|source| BenchError::CreateDir { path: out.into(), source })?;
+    let json_err = |source| BenchError::Json { path: out.join("config.json"), source };
+    write_text_atomic(&out.join("config.json"), &serde_json::to_string_pretty(&config).map_err(json_err)?)?;
+    let mut lines = String::new();
+    for r in &records {
+        let line =
+            serde_json::to_string(r).map_err(|source| BenchError::Json { path: out.join("trials.jsonl"), source })?;
+        lines += &line;
+        lines.push('\n');
+    }
+    write_text_atomic(&out.join("trials.jsonl"), &lines)?;
+    let smoothness = config["lifelong"]["smoothness_points"].as_u64().unwrap_or(64) as usize;
+    write_results_of(&config, smoothness, out, &records)?;
+    Ok(records)
 }

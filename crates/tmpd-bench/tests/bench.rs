@@ -101,6 +101,7 @@ fn spec(trials: usize) -> RunSpec {
         jobs: Some(2),
         veto: tmpd_topo::VetoMode::End,
         candidates: tmpd_diffusion::Candidates::Diffusion,
+        shard: None,
     }
 }
 
@@ -143,5 +144,63 @@ fn an_interrupted_run_resumes_to_the_same_results() {
     assert_eq!(std::fs::read_to_string(cut.join("trials.jsonl")).unwrap().lines().count(), 6);
     // Another configuration in the same folder is refused.
     assert!(run(&spec(4), &cut, &|_, _| {}).is_err());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// `results.json` without its timings.
+fn results_without_times(dir: &std::path::Path) -> serde_json::Value {
+    fn strip(v: &mut serde_json::Value) {
+        match v {
+            serde_json::Value::Object(m) => {
+                m.remove("time_s");
+                m.values_mut().for_each(strip);
+            }
+            serde_json::Value::Array(a) => a.iter_mut().for_each(strip),
+            _ => {}
+        }
+    }
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
+    strip(&mut v);
+    v
+}
+
+#[test]
+fn shards_merge_to_the_unsharded_run() {
+    use tmpd_bench::{Shard, merge};
+    let dir = std::env::temp_dir().join(format!("tmpd-bench-shards-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let full = without_times(run(&spec(5), &dir.join("full"), &|_, _| {}).unwrap());
+    let shard = |i: usize| RunSpec { shard: Some(Shard { index: i, count: 3 }), ..spec(5) };
+    let dirs: Vec<_> = (0..3).map(|i| dir.join(format!("shard{i}"))).collect();
+    for (i, d) in dirs.iter().enumerate() {
+        let recs = run(&shard(i), d, &|_, _| {}).unwrap();
+        assert!(recs.iter().all(|r| r.trial % 3 == i), "shard {i} runs its own trials only");
+    }
+    // In any order of the folders: the same records and every non-timing figure.
+    let merged =
+        without_times(merge(&dir.join("merged"), &[dirs[2].clone(), dirs[0].clone(), dirs[1].clone()]).unwrap());
+    assert_eq!(merged, full);
+    assert_eq!(results_without_times(&dir.join("merged")), results_without_times(&dir.join("full")));
+    let lines = std::fs::read_to_string(dir.join("merged/trials.jsonl")).unwrap();
+    assert_eq!(lines.lines().count(), full.len());
+    // A missing shard, a shard given twice, a shard of another run, an unsharded run: refused.
+    let refused = |dirs: &[std::path::PathBuf], needle: &str| {
+        let e = merge(&dir.join("bad"), dirs).unwrap_err().to_string();
+        assert!(e.contains(needle), "{e}");
+    };
+    refused(&dirs[..2], "shard 2/3 is missing");
+    refused(&[dirs[0].clone(), dirs[1].clone(), dirs[1].clone()], "are both shard 1/3");
+    let other = dir.join("other");
+    run(&RunSpec { seed: 8, ..shard(2) }, &other, &|_, _| {}).unwrap();
+    refused(&[dirs[0].clone(), dirs[1].clone(), other], "another configuration");
+    refused(&[dir.join("full")], "is not a shard");
+    // An unfinished shard (a trial cut from its journal) is named.
+    let cut = dir.join("cut");
+    run(&shard(0), &cut, &|_, _| {}).unwrap();
+    let text = std::fs::read_to_string(cut.join("trials.jsonl")).unwrap();
+    std::fs::write(cut.join("trials.jsonl"), text.lines().skip(1).map(|l| format!("{l}\n")).collect::<String>())
+        .unwrap();
+    refused(&[cut, dirs[1].clone(), dirs[2].clone()], "is in no shard");
     std::fs::remove_dir_all(&dir).unwrap();
 }

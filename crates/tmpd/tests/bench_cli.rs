@@ -358,3 +358,21 @@ fn a_benchmark_writes_an_ompl_log_that_reads_back_step_by_step() {
     let total: usize = planners.iter().map(|p| p.runs.len()).sum();
     assert_eq!(String::from_utf8_lossy(&count.stdout).trim(), format!("({total}, {total}, {total})"));
 }
+
+#[test]
+fn shards_run_from_the_command_line_and_merge() {
+    let d = dir("shards");
+    let (a, b, m) = (d.join("a"), d.join("b"), d.join("m"));
+    let base = ["bench", "lifelong", "--planners", "rrt-connect", "--trials", "3", "--seed", "5", "--no-figures"];
+    ok(&tmpd(&[&base[..], &["--shard", "0/2", "--out", &s(&a)]].concat()));
+    ok(&tmpd(&[&base[..], &["--shard", "1/2", "--out", &s(&b)]].concat()));
+    ok(&tmpd(&["bench", "merge", &s(&m), &s(&b), &s(&a), "--no-figures"]));
+    let trials: Vec<u64> = std::fs::read_to_string(m.join("trials.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["trial"].as_u64().unwrap())
+        .collect();
+    assert_eq!(trials, [0, 1, 2]);
+    fails_with(&tmpd(&[&base[..], &["--shard", "2/2", "--out", &s(&a)]].concat()), "expected a shard I/N");
+    fails_with(&tmpd(&["bench", "merge", &s(&m), &s(&a)]), "shard 1/2 is missing");
+}

@@ -26,6 +26,21 @@ enum Which {
     Single(Common),
     /// TMPD's sampler settings swept one at a time (Table III).
     Ablation(Ablation),
+    /// Merges the shards of a run (`--shard I/N` folders) into OUT: the same trials.jsonl,
+    /// results.json, table.md and figures as the unsharded run (timings aside).
+    Merge {
+        /// The merged run's folder.
+        out: PathBuf,
+        /// The shards' folders (every shard 0..N once).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Diffusion model for Fig. 4 (default: the shipped one).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Skip the figures.
+        #[arg(long)]
+        no_figures: bool,
+    },
     /// Writes an existing run (`DIR/config.json`, `DIR/trials.jsonl`) as an OMPL benchmark log,
     /// for `ompl_benchmark_statistics` and Planner Arena.
     ExportOmpl {
@@ -71,6 +86,10 @@ struct Common {
     /// TMPD's candidate source: `diffusion` (the paper's) or `diffusion+topo-vg`.
     #[arg(long, default_value = "diffusion")]
     candidates: tmpd_diffusion::Candidates,
+    /// Run only the trials with index ≡ I (mod N), into its own --out (resumable); `tmpd bench
+    /// merge` puts the N shards back together.
+    #[arg(long)]
+    shard: Option<tmpd_bench::Shard>,
     /// Also write the run as an OMPL benchmark log (one run per planning step) to this file.
     #[arg(long)]
     ompl_log: Option<PathBuf>,
@@ -101,7 +120,34 @@ pub fn run(a: Args) -> Result<()> {
         }
         Which::Ablation(a) => ablation(&a),
         Which::ExportOmpl { dir, file } => export_ompl(&dir, &file),
+        Which::Merge { out, dirs, model, no_figures } => merge(&out, &dirs, model.as_deref(), no_figures),
     }
+}
+
+/// `tmpd bench merge OUT DIR...`.
+fn merge(out: &Path, dirs: &[PathBuf], model: Option<&Path>, no_figures: bool) -> Result<()> {
+    let records = runner::merge(out, dirs)?;
+    print!("{}", std::fs::read_to_string(out.join("table.md"))?);
+    if !no_figures {
+        let config: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("config.json"))?)?;
+        let planners: Vec<PlannerKind> = serde_json::from_value(config["planners"].clone())?;
+        let model = if planners.iter().any(|k| k.uses_model()) { Some(crate::model::load(model)?) } else { None };
+        let spec = RunSpec {
+            cfg: serde_json::from_value(config["lifelong"].clone())?,
+            seed: config["seed"].as_u64().unwrap_or(0),
+            trials: config["trials"].as_u64().unwrap_or(0) as usize,
+            planners,
+            model,
+            sampler: serde_json::from_value(config["sampler"].clone())?,
+            jobs: None,
+            veto: Default::default(),
+            candidates: Default::default(),
+            shard: None,
+        };
+        draw_figures(&spec, &records, out);
+    }
+    println!("merged {} shards: {}", dirs.len(), out.join("results.json").display());
+    Ok(())
 }
 
 /// `tmpd bench export-ompl DIR FILE`.
@@ -183,6 +229,7 @@ fn spec(
         jobs: c.jobs,
         veto: c.veto.into(),
         candidates: c.candidates,
+        shard: c.shard,
     })
 }
 
