@@ -7,7 +7,6 @@
 # (submit.sh submits this array with --array=0-$((N-1)) and the dependent merge job.)
 #SBATCH --job-name=tmpd-lifelong
 #SBATCH --cpus-per-task=1
-#SBATCH --output=tmpd-lifelong-%A_%a.out
 set -euo pipefail
 : "${OUT:?OUT must be set}" "${N:?N must be set}"
 tmpd=${TMPD_BIN:-target/release/tmpd}
