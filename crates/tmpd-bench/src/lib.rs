@@ -16,6 +16,7 @@ pub mod render;
 pub mod report;
 pub mod runner;
 pub mod tether;
+pub mod view;
 
 pub use error::BenchError;
 pub use lifelong::{LifelongConfig, StepRecord, TrialRecord, run_trial};

@@ -376,3 +376,39 @@ fn shards_run_from_the_command_line_and_merge() {
     fails_with(&tmpd(&[&base[..], &["--shard", "2/2", "--out", &s(&a)]].concat()), "expected a shard I/N");
     fails_with(&tmpd(&["bench", "merge", &s(&m), &s(&a)]), "shard 1/2 is missing");
 }
+
+#[test]
+fn the_results_page_is_one_file_with_every_step_inlined() {
+    let d = dir("view");
+    let out = d.join("run");
+    ok(&tmpd(&[&LIFELONG[..], &["--out", &s(&out), "--no-figures"]].concat()));
+    ok(&tmpd(&["bench", "view", &s(&out)]));
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    // Self-contained: no external script, style, image or request.
+    let without_svg_namespace = html.replace("http://www.w3.org/2000/svg", "");
+    for needle in ["<script src", "<link", "<img", "http://", "https://", "fetch("] {
+        assert!(!without_svg_namespace.contains(needle), "the page loads something: {needle}");
+    }
+    let start = html.find("const DATA = ").unwrap() + "const DATA = ".len();
+    let end = start + html[start..].find(";\nconst $").unwrap();
+    let data: serde_json::Value = serde_json::from_str(&html[start..end]).unwrap();
+    let records: Vec<serde_json::Value> = std::fs::read_to_string(out.join("trials.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let runs = data["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), records.len());
+    for rec in &records {
+        let run = runs.iter().find(|r| r["trial"] == rec["trial"] && r["planner"] == rec["planner"]).unwrap();
+        let steps = run["steps"].as_array().unwrap();
+        assert_eq!(steps.len(), rec["steps"].as_array().unwrap().len());
+        for (s, want) in steps.iter().zip(rec["steps"].as_array().unwrap()) {
+            assert_eq!(s["tangle_free"], want["tangle_free"]);
+            let n_obstacles = data["scenes"][rec["trial"].to_string()]["obstacles"].as_array().unwrap().len();
+            assert_eq!(s["w"].as_array().unwrap().len(), n_obstacles, "|W| per obstacle");
+            assert!(s["taut"].as_array().unwrap().len() >= 4, "a taut tether after every step");
+        }
+    }
+    fails_with(&tmpd(&["bench", "view", &s(&d.join("none"))]), "cannot read results file");
+}

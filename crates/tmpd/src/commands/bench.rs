@@ -41,6 +41,13 @@ enum Which {
         #[arg(long)]
         no_figures: bool,
     },
+    /// Writes DIR/index.html: one self-contained page of the run (tables; per trial and planner
+    /// the scene, each step's path, the taut tether after it, |W| per obstacle, the verdicts;
+    /// a step slider and a filter for failed steps).
+    View {
+        /// The run's folder.
+        dir: PathBuf,
+    },
     /// Writes an existing run (`DIR/config.json`, `DIR/trials.jsonl`) as an OMPL benchmark log,
     /// for `ompl_benchmark_statistics` and Planner Arena.
     ExportOmpl {
@@ -120,6 +127,12 @@ pub fn run(a: Args) -> Result<()> {
         }
         Which::Ablation(a) => ablation(&a),
         Which::ExportOmpl { dir, file } => export_ompl(&dir, &file),
+        Which::View { dir } => {
+            let page = tmpd_bench::view::write_view(&dir)?;
+            let size = std::fs::metadata(&page).map_or(0, |m| m.len());
+            println!("results page: {} ({:.1} MB)", page.display(), size as f64 / 1e6);
+            Ok(())
+        }
         Which::Merge { out, dirs, model, no_figures } => merge(&out, &dirs, model.as_deref(), no_figures),
     }
 }
