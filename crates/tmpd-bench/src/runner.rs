@@ -120,6 +120,15 @@ impl RunSpec {
     }
 }
 
+/// The records of a finished run's `trials.jsonl` (an invalid line is an error naming it).
+pub fn read_trials(path: &Path) -> Result<Vec<TrialRecord>> {
+    let text = tmpd_io::read_text("trials file", path)?;
+    let parse = |(i, line): (usize, &str)| {
+        serde_json::from_str(line).map_err(|source| tmpd_io::IoError::Record { path: path.into(), line: i + 1, source })
+    };
+    Ok(text.lines().enumerate().map(parse).collect::<std::result::Result<_, _>>()?)
+}
+
 /// The journal of finished trials, `trials.jsonl`, with the trials an earlier run in the same
 /// folder finished (a last line cut short by an interruption is dropped). It has no header: every
 /// line is one self-contained trial record.

@@ -80,16 +80,7 @@ pub fn write_view(dir: &Path) -> Result<PathBuf> {
     let results_path = dir.join("results.json");
     let results: Value = serde_json::from_str(&tmpd_io::read_text("results file", &results_path)?)
         .map_err(|source| BenchError::Json { path: results_path.clone(), source })?;
-    let trials_path = dir.join("trials.jsonl");
-    let mut records: Vec<TrialRecord> = Vec::new();
-    for (i, line) in tmpd_io::read_text("trials file", &trials_path)?.lines().enumerate() {
-        let rec = serde_json::from_str(line).map_err(|source| tmpd_io::IoError::Record {
-            path: trials_path.clone(),
-            line: i + 1,
-            source,
-        })?;
-        records.push(rec);
-    }
+    let mut records = crate::runner::read_trials(&dir.join("trials.jsonl"))?;
     records.sort_by_key(|r| (r.trial, r.planner));
     // One scene per trial (every planner runs the same one), with its anchor and goals.
     let mut scenes: BTreeMap<usize, Value> = BTreeMap::new();

@@ -168,16 +168,10 @@ fn export_ompl(dir: &Path, file: &Path) -> Result<()> {
     let config_path = dir.join("config.json");
     let config: serde_json::Value = serde_json::from_str(&tmpd_io::read_text("run config", &config_path)?)
         .with_context(|| format!("invalid {}", config_path.display()))?;
-    let trials = dir.join("trials.jsonl");
-    let mut records = Vec::new();
-    for (i, line) in tmpd_io::read_text("trials file", &trials)?.lines().enumerate() {
-        let rec: tmpd_bench::TrialRecord = serde_json::from_str(line)
-            .with_context(|| format!("{} line {} is not a valid record", trials.display(), i + 1))?;
-        records.push(rec);
-    }
+    let records = runner::read_trials(&dir.join("trials.jsonl"))?;
     // The run started about when it wrote its config.
     let mut at = tmpd_bench::ompl::Provenance::here();
-    if let Some(t) = std::fs::metadata(&config_path).and_then(|m| m.modified()).ok() {
+    if let Ok(t) = std::fs::metadata(&config_path).and_then(|m| m.modified()) {
         at.started = t.duration_since(std::time::UNIX_EPOCH).map_or(at.started, |d| d.as_secs());
     }
     write_ompl(dir, &config, &records, file, &at)
