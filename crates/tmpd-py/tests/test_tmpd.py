@@ -251,3 +251,9 @@ def test_a_lifelong_trial_runs_from_python():
     assert not tether.is_tangled()
     with pytest.raises(tmpd.InvalidInput):
         tmpd.TetherState(scene, (5.0, 5.0))  # an anchor outside the bounds
+
+
+def test_the_docstring_examples_run():
+    import doctest
+
+    assert doctest.testmod(tmpd).failed == 0

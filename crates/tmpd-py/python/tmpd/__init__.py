@@ -5,9 +5,10 @@ scenes, fractional winding numbers, the exact homotopy class and the taut tether
 of the registry (Topo-VG, Topo-A*, Topo-RRT, MPD, TMPD, RRTConnect) on the shipped diffusion
 model, and the simulated cable. Points are numpy arrays of shape ``(n, 2)``, float64.
 
->>> import tmpd, numpy as np
->>> scene = tmpd.Scene.random(seed=0)
->>> r = tmpd.plan(scene, (-0.8, -0.8), (0.8, 0.8), planner="topo-vg")
+>>> import tmpd
+>>> scene = tmpd.Scene.random(seed=1)
+>>> anchor, goals = tmpd.sample_trial(scene, seed=1)
+>>> r = tmpd.plan(scene, anchor, goals[0], planner="topo-vg")
 >>> r.path.shape[1], r.tangle_free
 (2, True)
 """
