@@ -213,7 +213,7 @@ fn homotopy_key(scene: &PyScene, pts: &[u8]) -> PyResult<PyHomotopyKey> {
 #[pyfunction]
 fn topo(scene: &PyScene, pts: &[u8], threshold: f64) -> PyResult<String> {
     let p = points("points", pts)?;
-    let r = path_report(scene.space()?, &p, threshold).map_err(|e| invalid(chain(&e)))?;
+    let r = path_report(scene.space()?, &p, threshold, None).map_err(|e| invalid(chain(&e)))?;
     serde_json::to_string(&r).map_err(|e| error(OTHER, e, json!({})))
 }
 

@@ -169,6 +169,31 @@ impl TetherState {
         space.draw_tether(self.anchor(), &ids[1..], self.end(), out);
     }
 
+    /// The angle (radians) the taut tether turns on each obstacle while in contact with it, in
+    /// scene order (issue 20): on a circle, the arc it wraps (the sum of its drawn bends there);
+    /// at a box corner, the turn at the corner. The capstan equation's θ per obstacle.
+    pub fn wrap_angles(&self) -> Vec<f64> {
+        let space = &*self.space;
+        let (mut ids, mut pts, mut on) = (Vec::new(), Vec::new(), Vec::new());
+        self.funnel.path_to(self.end(), &|v| space.vertex(v), &mut ids);
+        space.draw_tether_on(self.anchor(), &ids[1..], self.end(), &mut pts, &mut on);
+        let mut wrap = vec![0.0; space.centers().len()];
+        for k in 1..pts.len().saturating_sub(1) {
+            if let Some(w) = wrap.get_mut(on[k] as usize) {
+                let (a, b) = (pts[k] - pts[k - 1], pts[k + 1] - pts[k]);
+                *w += a.cross(b).atan2(a.dot(b)).abs();
+            }
+        }
+        wrap
+    }
+
+    /// `e^{μθ}` with θ the total wrap angle ([`TetherState::wrap_angles`]): by the capstan
+    /// equation, the tension the robot must pull with to slide a tether held at tension 1 at
+    /// the anchor, with Coulomb friction μ at every contact.
+    pub fn capstan_ratio(&self, mu: f64) -> f64 {
+        (mu * self.wrap_angles().iter().sum::<f64>()).exp()
+    }
+
     /// Length of the taut tether.
     pub fn taut_length(&self) -> f64 {
         polyline_length(&self.taut())

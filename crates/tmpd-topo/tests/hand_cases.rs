@@ -173,3 +173,28 @@ fn the_longest_the_taut_tether_gets_along_a_path_is_reached_at_a_vertex() {
     assert!((longest - at_vertices).abs() < 1e-12);
     assert_eq!(tether.history().len(), 1);
 }
+
+#[test]
+fn wrap_angles_are_the_arc_on_a_circle_and_the_turn_at_a_box_corner() {
+    // Over the top of a post from (-0.8, 0) to (0.8, 0): the tether wraps the arc between the two
+    // tangent points, π − 2·acos(R/d).
+    let scene = Scene::new(Bounds::square(1.0), vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.3)]);
+    let space = Arc::new(FreeSpace::new(&scene).unwrap());
+    let hist: Vec<Vec2> =
+        (0..=40).map(|i| PI * (1.0 - i as f64 / 40.0)).map(|t| Vec2::new(t.cos(), t.sin()) * 0.8).collect();
+    let t = TetherState::from_path(space, &hist).unwrap();
+    let want = PI - 2.0 * (0.3f64 / 0.8).acos();
+    let got = t.wrap_angles();
+    assert!((got[0] - want).abs() < 5e-3, "{} vs {want}", got[0]);
+    assert!((t.capstan_ratio(0.3) - (0.3 * got[0]).exp()).abs() < 1e-12);
+    assert_eq!(TetherState::new(t.space().clone(), hist[0]).unwrap().wrap_angles(), vec![0.0], "no contact, no wrap");
+    // Round a box corner: the turn between the two straight pieces.
+    let scene = Scene::new(Bounds::square(1.0), vec![Obstacle::rect(Vec2::new(0.0, 0.0), Vec2::new(0.2, 0.2))]);
+    let space = Arc::new(FreeSpace::new(&scene).unwrap());
+    let (a, c, r) = (Vec2::new(-0.6, 0.3), Vec2::new(0.2, 0.2), Vec2::new(0.3, -0.6));
+    let t = TetherState::from_path(space, &[a, Vec2::new(0.4, 0.4), r]).unwrap();
+    let (d1, d2) = (c - a, r - c);
+    let want = d1.cross(d2).atan2(d1.dot(d2)).abs();
+    let got = t.wrap_angles();
+    assert!((got[0] - want).abs() < 1e-3, "{} vs {want}", got[0]);
+}

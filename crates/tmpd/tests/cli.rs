@@ -49,9 +49,17 @@ fn topo_reports_a_wrapped_tether() {
     assert_eq!(v["tangled"], true);
     assert!((v["energy"].as_f64().unwrap() - 1.44).abs() < 1e-9);
     assert!(v["taut_length"].as_f64().unwrap() < v["path_length"].as_f64().unwrap());
-    let out = tmpd(&["topo", "--scene", &scene, "--path", &path, "--threshold", "1.3"]);
+    assert!(v.get("wrap_angles").is_none() && v.get("capstan_ratio").is_none(), "only with --mu");
+    let out = tmpd(&["topo", "--scene", &scene, "--path", &path, "--threshold", "1.3", "--mu", "0.3"]);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["tangled"], false);
+    // The tether wraps 1.2 turns less the two tangent offsets acos(R/d) at its ends.
+    let want = 1.2 * std::f64::consts::TAU - 2.0 * (0.2f64 / 0.5).acos();
+    let total = v["wrap_total"].as_f64().unwrap();
+    assert!((total - want).abs() < 1e-2, "{total} vs {want}");
+    assert_eq!(v["wrap_angles"].as_array().unwrap().len(), 1);
+    assert!((v["capstan_ratio"].as_f64().unwrap() - (0.3 * total).exp()).abs() < 1e-9);
+    fails_with(&tmpd(&["topo", "--scene", &scene, "--path", &path, "--mu=-1"]), "--mu must be");
 }
 
 #[test]

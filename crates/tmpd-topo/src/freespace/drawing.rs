@@ -13,21 +13,28 @@ impl FreeSpace {
     /// and (2) a bend that no longer turns around its obstacle is dropped. Both edits stay between
     /// the polygons and the obstacles, so the class is unchanged.
     pub(crate) fn draw_tether(&self, anchor: Vec2, ids: &[u32], end: Vec2, out: &mut Vec<Vec2>) {
-        out.clear();
         let mut on = Vec::with_capacity(ids.len() + 2);
-        self.push_bend(out, &mut on, anchor, NONE);
+        self.draw_tether_on(anchor, ids, end, out, &mut on);
+    }
+
+    /// [`FreeSpace::draw_tether`], also giving for each drawn point the obstacle it bends on
+    /// (`NONE` for the anchor, the robot and points in free space).
+    pub(crate) fn draw_tether_on(&self, anchor: Vec2, ids: &[u32], end: Vec2, out: &mut Vec<Vec2>, on: &mut Vec<u32>) {
+        out.clear();
+        on.clear();
+        self.push_bend(out, on, anchor, NONE);
         let mut prev = NONE;
         for &v in ids {
             let obstacle = self.vert_obstacle[v as usize];
             // Chords between bends on one obstacle dip by the sagitta at most, by construction.
             if obstacle == NONE || obstacle != prev {
-                self.push_clear(out, &mut on, self.verts_out[v as usize], obstacle, 0);
+                self.push_clear(out, on, self.verts_out[v as usize], obstacle, 0);
             } else {
-                self.push_bend(out, &mut on, self.verts_out[v as usize], obstacle);
+                self.push_bend(out, on, self.verts_out[v as usize], obstacle);
             }
             prev = obstacle;
         }
-        self.push_clear(out, &mut on, end, NONE, 0);
+        self.push_clear(out, on, end, NONE, 0);
     }
 
     /// Appends `b` (on obstacle `ob`), splitting the chord from the last point where it dips into
