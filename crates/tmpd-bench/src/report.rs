@@ -85,6 +85,57 @@ pub struct PlannerSummary {
     /// of Topo-VG's candidates.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub chose_topo_vg: Option<f64>,
+    /// Diffusion planners: what their planned steps drew (from each step's `stats`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sampling: Option<SamplingSummary>,
+}
+
+/// What the diffusion planners' steps drew, over the steps that planned (issue 17).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SamplingSummary {
+    /// Steps with `stats`.
+    pub steps: usize,
+    /// Fraction of them that drew a retry batch.
+    pub retried: f64,
+    /// Fraction of them with a batch that retraced the history (TMPD's unwinding).
+    pub retraced: f64,
+    /// Batches per step: median, 90th percentile (nearest rank), maximum.
+    pub batches_median: f64,
+    /// See `batches_median`.
+    pub batches_p90: f64,
+    /// See `batches_median`.
+    pub batches_max: usize,
+    /// Samples drawn per step, mean.
+    pub samples_mean: f64,
+    /// Collision-free samples per step, mean.
+    pub free_samples_mean: f64,
+}
+
+/// [`SamplingSummary`] of the steps whose stats count batches; `None` when none do.
+fn sampling(records: &[&TrialRecord]) -> Option<SamplingSummary> {
+    let stats: Vec<&tmpd_plan::PlanStats> = records
+        .iter()
+        .flat_map(|r| r.steps.iter())
+        .filter_map(|s| s.stats.as_ref().filter(|st| st.batches.is_some()))
+        .collect();
+    let n = stats.len();
+    if n == 0 {
+        return None;
+    }
+    let share = |f: &dyn Fn(&tmpd_plan::PlanStats) -> bool| stats.iter().filter(|s| f(s)).count() as f64 / n as f64;
+    let batches: Vec<f64> = stats.iter().map(|s| s.batches.unwrap_or(0) as f64).collect();
+    let b = mean_median_p90(&batches)?;
+    let mean = |f: &dyn Fn(&tmpd_plan::PlanStats) -> usize| stats.iter().map(|s| f(s) as f64).sum::<f64>() / n as f64;
+    Some(SamplingSummary {
+        steps: n,
+        retried: share(&|s| s.retries.unwrap_or(0) > 0),
+        retraced: share(&|s| s.retraced.unwrap_or(0) > 0),
+        batches_median: b.median,
+        batches_p90: b.p90,
+        batches_max: stats.iter().filter_map(|s| s.batches).max().unwrap_or(0),
+        samples_mean: mean(&|s| s.samples.unwrap_or(0)),
+        free_samples_mean: mean(&|s| s.free_samples.unwrap_or(0)),
+    })
 }
 
 /// Mean, median and 90th percentile.
@@ -147,6 +198,7 @@ pub fn summarize(records: &[&TrialRecord], smoothness_points: usize) -> PlannerS
             .any(|r| r.within_tether_length.is_some())
             .then(|| frac(records.iter().filter(|r| r.within_tether_length == Some(true)).count())),
         chose_topo_vg: (!chose.is_empty()).then(|| chose.iter().filter(|&&c| c).count() as f64 / chose.len() as f64),
+        sampling: sampling(records),
     }
 }
 

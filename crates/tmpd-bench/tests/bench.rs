@@ -204,3 +204,34 @@ fn shards_merge_to_the_unsharded_run() {
     refused(&[cut, dirs[1].clone(), dirs[2].clone()], "is in no shard");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn the_sampling_summary_counts_what_the_steps_drew() {
+    use tmpd_plan::PlanStats;
+    let drew = |batches: usize, retraced: usize, samples: usize, free: usize| PlanStats {
+        batches: Some(batches),
+        retries: Some(batches - 1),
+        retraced: Some(retraced),
+        samples: Some(samples),
+        free_samples: Some(free),
+        ..PlanStats::default()
+    };
+    let path = vec![[0.0, 0.0], [1.0, 0.0]];
+    let mut s1 = step(path.clone(), 1.0, true, true);
+    s1.stats = Some(drew(1, 0, 70, 20));
+    let mut s2 = step(path.clone(), 2.0, true, true);
+    s2.stats = Some(drew(3, 1, 210, 4));
+    let mut s3 = step(path.clone(), 2.0, true, true);
+    s3.stats = Some(drew(9, 8, 630, 0));
+    let mut classical = step(path, 0.1, true, true);
+    classical.stats = Some(PlanStats::search(0.1, 10, 5));
+    let a = record(0, vec![s1, s2, s3, classical], true, true, 1.0);
+    let m = summarize(&[&a], 64).sampling.unwrap();
+    assert_eq!(m.steps, 3, "steps that count batches only");
+    assert!((m.retried - 2.0 / 3.0).abs() < 1e-12 && (m.retraced - 2.0 / 3.0).abs() < 1e-12);
+    assert_eq!((m.batches_median, m.batches_p90, m.batches_max), (3.0, 9.0, 9));
+    assert!((m.samples_mean - 910.0 / 3.0).abs() < 1e-9 && (m.free_samples_mean - 8.0).abs() < 1e-12);
+    // A planner that draws no batches has no sampling summary.
+    let b = record(1, vec![step(vec![[0.0, 0.0], [1.0, 0.0]], 0.1, true, true)], true, true, 1.0);
+    assert!(summarize(&[&b], 64).sampling.is_none());
+}
