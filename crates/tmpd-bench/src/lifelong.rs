@@ -267,6 +267,22 @@ pub fn run_trial<P: Planner + ?Sized>(
     })
 }
 
+/// What [`replay_steps`] calls for each step.
+pub type StepVisitor<'a> = dyn FnMut(usize, &StepRecord, &[Vec2], &TetherState, bool) -> Result<()> + 'a;
+
+/// Replays a record step by step for what the tether did: `each(k, step, its path, the tether
+/// after it, ok)`, where a step whose path cannot be executed leaves the tether as it was and
+/// `ok` false (a step without a path moves nothing: `ok` true).
+pub fn replay_steps(scene: &Scene, rec: &TrialRecord, each: &mut StepVisitor<'_>) -> Result<()> {
+    let mut tether = TetherState::new(Arc::new(FreeSpace::new(scene)?), Vec2::new(rec.anchor[0], rec.anchor[1]))?;
+    for (k, step) in rec.steps.iter().enumerate() {
+        let path = points(&step.path);
+        let ok = path.len() <= 1 || tether.extend(&path[1..]).is_ok();
+        each(k, step, &path, &tether, ok)?;
+    }
+    Ok(())
+}
+
 /// The executed history of a record (up to a step that cannot be executed) and its taut tether.
 pub fn replay(scene: &Scene, rec: &TrialRecord) -> Result<(Vec<Vec2>, Vec<Vec2>)> {
     let space = Arc::new(FreeSpace::new(scene)?);

@@ -9,12 +9,11 @@
 //! (`name TYPE`, spaces allowed: they become `_` in the database), the runs (`v; v; ...; `, empty
 //! for a missing value) and a closing `.`.
 
-use crate::lifelong::{TrialRecord, points};
+use crate::lifelong::{TrialRecord, replay_steps};
 use serde_json::Value;
 use std::fmt::Write;
-use std::sync::Arc;
-use tmpd_geom::{Scene, Vec2, polyline_length, resample_polyline, smoothness};
-use tmpd_topo::{Barrier, FreeSpace, TetherState};
+use tmpd_geom::{Scene, polyline_length, resample_polyline, smoothness};
+use tmpd_topo::Barrier;
 
 /// OMPL's `PlannerStatus` names, in its enum order (the `status` column holds the index).
 pub const STATUS: [&str; 10] = [
@@ -194,27 +193,23 @@ pub fn log(name: &str, config: &Value, records: &[TrialRecord], at: &Provenance)
         for r in mine {
             let scene = Scene::from_json_value(&r.scene)?;
             // J_topo after each step, from the tether replayed step by step.
-            let mut tether = TetherState::new(Arc::new(FreeSpace::new(&scene)?), Vec2::new(r.anchor[0], r.anchor[1]))?;
-            for (k, step) in r.steps.iter().enumerate() {
-                let path = points(&step.path);
+            replay_steps(&scene, r, &mut |k, step, path, tether, ok| {
                 let planned = path.len() > 1;
                 let clearance =
                     path.windows(2).map(|w| scene.segment_sdf(w[0], w[1], 0.0).0).fold(f64::INFINITY, f64::min);
-                let executed = planned && tether.extend(&path[1..]).is_ok();
-                let topo = if executed || !planned { num(barrier.energy(tether.winding())) } else { String::new() };
                 let row = [
                     num(step.time_s),
                     flag(step.reached && step.collision_free).into(),
                     status(step).to_string(),
-                    if planned { num(polyline_length(&path)) } else { String::new() },
-                    if planned { num(smoothness(&resample_polyline(&path, smooth_points))) } else { String::new() },
+                    if planned { num(polyline_length(path)) } else { String::new() },
+                    if planned { num(smoothness(&resample_polyline(path, smooth_points))) } else { String::new() },
                     if planned { num(clearance) } else { String::new() },
                     if planned { (path.len() - 1).to_string() } else { String::new() },
                     flag(step.tangle_free).into(),
                     flag(step.tangle_free_along).into(),
                     num(step.max_abs_winding),
                     step.max_abs_winding_along.map(num).unwrap_or_default(),
-                    topo,
+                    if ok { num(barrier.energy(tether.winding())) } else { String::new() },
                     num(step.tether_length),
                     step.optimal_length.map(num).unwrap_or_default(),
                     r.trial.to_string(),
@@ -224,7 +219,8 @@ pub fn log(name: &str, config: &Value, records: &[TrialRecord], at: &Provenance)
                     let _ = write!(s, "{v}; ");
                 }
                 s.push('\n');
-            }
+                Ok(())
+            })?;
         }
         s.push_str(".\n");
     }

@@ -3,13 +3,11 @@
 //! after it, |W| per obstacle and the verdicts, with a step slider and a filter for failed steps.
 
 use crate::error::{BenchError, Result};
-use crate::lifelong::{TrialRecord, points};
+use crate::lifelong::{TrialRecord, replay_steps};
 use serde_json::{Value, json};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use tmpd_geom::{Scene, Shape, Vec2};
-use tmpd_topo::{FreeSpace, TetherState};
 
 const PAGE: &str = include_str!("view.html");
 
@@ -39,17 +37,11 @@ fn scene_json(scene: &Scene) -> Value {
 
 /// One trial of one planner, replayed step by step for the taut tether and |W| after each step.
 fn trial_json(rec: &TrialRecord, scene: &Scene) -> Result<Value> {
-    let mut tether = TetherState::new(Arc::new(FreeSpace::new(scene)?), Vec2::new(rec.anchor[0], rec.anchor[1]))?;
     let mut steps = Vec::new();
-    for s in &rec.steps {
-        let path = points(&s.path);
-        if path.len() > 1 {
-            // A path that cannot be executed leaves the tether as it was (the benchmark stops there).
-            let _ = tether.extend(&path[1..]);
-        }
+    replay_steps(scene, rec, &mut |_, s, path, tether, _| {
         let failed = !(s.reached && s.collision_free && s.tangle_free);
         steps.push(json!({
-            "path": flat(&path),
+            "path": flat(path),
             "taut": flat(&tether.taut()),
             "w": tether.winding().iter().map(|w| round3(w.abs())).collect::<Vec<_>>(),
             "reached": s.reached,
@@ -59,12 +51,13 @@ fn trial_json(rec: &TrialRecord, scene: &Scene) -> Result<Value> {
             "max_w": round3(s.max_abs_winding),
             "max_w_along": s.max_abs_winding_along.map(round3),
             "time_s": s.time_s,
-            "length_ratio": s.optimal_length.filter(|&o| o > 0.0).map(|o| round3(tmpd_geom::polyline_length(&path) / o)),
+            "length_ratio": s.optimal_length.filter(|&o| o > 0.0).map(|o| round3(tmpd_geom::polyline_length(path) / o)),
             "tether_length": round3(tether.taut_length()),
             "error": s.error,
             "failed": failed,
         }));
-    }
+        Ok(())
+    })?;
     Ok(json!({
         "trial": rec.trial,
         "planner": rec.planner.name(),

@@ -64,22 +64,17 @@ pub(crate) fn check_tether_length(field: &'static str, limit: Option<f64>, req: 
 }
 
 /// Whether the robot following `path` from the request's start keeps the taut tether of
-/// history ∪ every prefix within `limit` (always, without a budget). Without a tether in the
-/// request the tether is anchored at the start, in `space`.
+/// history ∪ every prefix within `limit` (always, without a budget).
 pub(crate) fn path_within_tether_length(
     req: &PlanRequest,
-    space: impl FnOnce() -> Result<Arc<FreeSpace>, PlanError>,
+    space: &mut SpaceCache,
     limit: Option<f64>,
     path: &[Vec2],
 ) -> Result<bool, PlanError> {
     if limit.is_none() {
         return Ok(true);
     }
-    let longest = match req.tether {
-        Some(t) => t.max_taut_length_along(path)?,
-        None => TetherState::new(space()?, req.start)?.max_taut_length_along(path)?,
-    };
-    Ok(within_tether_length(limit, longest))
+    Ok(within_tether_length(limit, space.search_tether(req)?.max_taut_length_along(path)?))
 }
 
 /// The triangulated free space of the last scene a planner saw, rebuilt when the scene changes.
@@ -97,6 +92,15 @@ impl SpaceCache {
         let space = Arc::new(FreeSpace::new(scene)?);
         self.0 = Some((scene.clone(), space.clone()));
         Ok(space)
+    }
+
+    /// The request's tether as a search copy (the sleeve without the history:
+    /// [`TetherState::search_copy`]), or, without one, a tether anchored at the start.
+    pub fn search_tether(&mut self, req: &PlanRequest) -> Result<TetherState, PlanError> {
+        Ok(match req.tether {
+            Some(t) => t.search_copy(),
+            None => TetherState::new(self.get(req.scene)?, req.start)?,
+        })
     }
 }
 

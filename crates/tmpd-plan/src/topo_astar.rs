@@ -149,7 +149,7 @@ impl Planner for TopoAstar {
                     path.dedup();
                     // Over the length budget: the state is expanded like any other.
                     let limit = self.cfg.tether_length;
-                    if path_within_tether_length(req, || self.space.get(scene), limit, &path)? {
+                    if path_within_tether_length(req, &mut self.space, limit, &path)? {
                         let stats = PlanStats::search(clock.elapsed_s(), it, states.len());
                         return Ok(PlanOutcome { path, stats, tangle_free: Some(true) });
                     }

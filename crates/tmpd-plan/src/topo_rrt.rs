@@ -104,10 +104,7 @@ impl Planner for TopoRrt {
             // Under a length budget, each node's tether.
             let mut tethers: Vec<TetherState> = Vec::new();
             if self.cfg.tether_length.is_some() {
-                tethers.push(match req.tether {
-                    Some(t) => t.search_copy(),
-                    None => TetherState::new(self.space.get(req.scene)?, req.start)?,
-                });
+                tethers.push(self.space.search_tether(req)?);
             }
             for _ in 0..self.cfg.iterations {
                 if clock.should_stop(it) {

@@ -188,10 +188,7 @@ impl TopoVg {
         // Under a length budget each state carries its tether (a search copy: the sleeve alone).
         let mut tethers: Vec<TetherState> = Vec::new();
         if limit.is_some() {
-            tethers.push(match req.tether {
-                Some(t) => t.search_copy(),
-                None => TetherState::new(self.space.get(req.scene)?, req.start)?,
-            });
+            tethers.push(self.space.search_tether(req)?);
         }
         let key = |w: &[f64], t: Option<&TetherState>| -> Box<[i64]> {
             match t {
