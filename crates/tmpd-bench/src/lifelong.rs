@@ -38,6 +38,10 @@ pub struct LifelongConfig {
     /// planner, and each step is judged on whether its taut tether stayed within it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tether_length: Option<f64>,
+    /// Which stream of scenes a seed draws (issue 17): 0, the lifelong benchmark's; `tmpd bench
+    /// single` draws stream 1, so that Table I's queries come from other scenes than Table II's
+    /// first steps.
+    pub scenes: u64,
 }
 
 impl Default for LifelongConfig {
@@ -51,6 +55,7 @@ impl Default for LifelongConfig {
             step_timeout_s: 30.0,
             smoothness_points: 64,
             tether_length: None,
+            scenes: 0,
         }
     }
 }
@@ -58,6 +63,7 @@ impl Default for LifelongConfig {
 /// The scene and the anchor + waypoints of trial `i` of a run seeded with `seed` (the same for
 /// every planner).
 pub fn make_trial(cfg: &LifelongConfig, seed: u64, i: usize) -> Result<(Scene, Vec2, Vec<Vec2>)> {
+    let seed = if cfg.scenes == 0 { seed } else { derive_seed(seed, u64::MAX - cfg.scenes) };
     let scene = random_scene(&base_map(&cfg.map)?, &cfg.scene, derive_seed(seed, 2 * i as u64));
     let trial = sample_trial(&scene, &cfg.trial, derive_seed(seed, 2 * i as u64 + 1))?;
     Ok((scene, trial.anchor, trial.waypoints))

@@ -109,6 +109,12 @@ pub struct SamplingSummary {
     pub samples_mean: f64,
     /// Collision-free samples per step, mean.
     pub free_samples_mean: f64,
+    /// Network evaluations per step, mean (absent from records that predate the count).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub evaluations_mean: Option<f64>,
+    /// Fraction of the trials none of whose steps drew a retry batch: trials the first batches
+    /// alone decided.
+    pub trials_without_retry: f64,
 }
 
 /// [`SamplingSummary`] of the steps whose stats count batches; `None` when none do.
@@ -135,6 +141,12 @@ fn sampling(records: &[&TrialRecord]) -> Option<SamplingSummary> {
         batches_max: stats.iter().filter_map(|s| s.batches).max().unwrap_or(0),
         samples_mean: mean(&|s| s.samples.unwrap_or(0)),
         free_samples_mean: mean(&|s| s.free_samples.unwrap_or(0)),
+        evaluations_mean: stats.iter().all(|s| s.evaluations.is_some()).then(|| mean(&|s| s.evaluations.unwrap_or(0))),
+        trials_without_retry: records
+            .iter()
+            .filter(|r| r.steps.iter().all(|s| s.stats.as_ref().is_none_or(|st| st.retries.unwrap_or(0) == 0)))
+            .count() as f64
+            / records.len() as f64,
     })
 }
 

@@ -28,6 +28,9 @@ pub struct RunSpec {
     pub model: Option<Arc<DiffusionModel>>,
     /// Replaces the diffusion planners' sampling schedule.
     pub sampler: Option<SamplerConfig>,
+    /// Settings of single planners (`tmpd bench --config PLANNER=JSON`), merged into their
+    /// defaults after the run's own (sampler, veto, budget, candidates).
+    pub settings: Vec<(PlannerKind, serde_json::Value)>,
     /// When the tethered planners check the veto (default: at the end, the paper's); both rates
     /// are reported either way.
     pub veto: VetoMode,
@@ -89,6 +92,9 @@ impl RunSpec {
         }
         if k == PlannerKind::Tmpd && self.candidates != Candidates::Diffusion {
             overrides["candidates"] = json!(self.candidates);
+        }
+        for (_, patch) in self.settings.iter().filter(|(p, _)| *p == k) {
+            tmpd_diffusion::registry::merge_settings(&mut overrides, patch);
         }
         let model = self.model.clone().map(|m| m as Arc<dyn Prior>);
         Ok(k.build(model, &overrides)?)

@@ -98,6 +98,7 @@ fn spec(trials: usize) -> RunSpec {
         planners: vec![PlannerKind::RrtConnect, PlannerKind::TopoRrt],
         model: None,
         sampler: None,
+        settings: Vec::new(),
         jobs: Some(2),
         veto: tmpd_topo::VetoMode::End,
         candidates: tmpd_diffusion::Candidates::Diffusion,
@@ -214,6 +215,7 @@ fn the_sampling_summary_counts_what_the_steps_drew() {
         retraced: Some(retraced),
         samples: Some(samples),
         free_samples: Some(free),
+        evaluations: Some(6 * batches),
         ..PlanStats::default()
     };
     let path = vec![[0.0, 0.0], [1.0, 0.0]];
@@ -231,6 +233,12 @@ fn the_sampling_summary_counts_what_the_steps_drew() {
     assert!((m.retried - 2.0 / 3.0).abs() < 1e-12 && (m.retraced - 2.0 / 3.0).abs() < 1e-12);
     assert_eq!((m.batches_median, m.batches_p90, m.batches_max), (3.0, 9.0, 9));
     assert!((m.samples_mean - 910.0 / 3.0).abs() < 1e-9 && (m.free_samples_mean - 8.0).abs() < 1e-12);
+    assert_eq!(m.evaluations_mean, Some(6.0 * 13.0 / 3.0));
+    assert_eq!(m.trials_without_retry, 0.0, "its one trial retried");
+    let mut once = step(vec![[0.0, 0.0], [1.0, 0.0]], 1.0, true, true);
+    once.stats = Some(drew(1, 0, 70, 20));
+    let c = record(2, vec![once], true, true, 1.0);
+    assert_eq!(summarize(&[&a, &c], 64).sampling.unwrap().trials_without_retry, 0.5);
     // A planner that draws no batches has no sampling summary.
     let b = record(1, vec![step(vec![[0.0, 0.0], [1.0, 0.0]], 0.1, true, true)], true, true, 1.0);
     assert!(summarize(&[&b], 64).sampling.is_none());

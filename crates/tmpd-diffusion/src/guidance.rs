@@ -43,6 +43,84 @@ impl Default for CostConfig {
     }
 }
 
+/// The obstacles near each part of the scene, for the collision hinge: the hinge is zero farther
+/// than `reach` (robot radius + margin) from an obstacle, so a point only needs the obstacles
+/// whose bounding box, grown by `reach`, holds it; a uniform grid lists them per cell (the sdf
+/// calls and box tests dominated the guided sampler's profile). Built once per batch.
+pub struct ObstacleGrid<'a> {
+    /// Each obstacle's grown box, in scene order.
+    boxes: Vec<(Vec2, Vec2, &'a Shape)>,
+    /// The grid's corner and cells per unit length.
+    lo: Vec2,
+    inv_cell: Vec2,
+    /// Cells along x and y.
+    nx: usize,
+    ny: usize,
+    /// Cell `c`'s obstacles are `items[starts[c]..starts[c + 1]]`, in scene order.
+    starts: Vec<u32>,
+    items: Vec<u32>,
+}
+
+/// Cells along each side of an [`ObstacleGrid`].
+const GRID_CELLS: usize = 32;
+
+impl<'a> ObstacleGrid<'a> {
+    /// The grid of `scene`'s obstacles grown by `reach`, over the union of the bounds and the
+    /// grown boxes (a point outside it is near no obstacle).
+    pub fn new(scene: &'a Scene, reach: f64) -> Self {
+        let r = Vec2::new(reach, reach);
+        let boxes: Vec<(Vec2, Vec2, &Shape)> = scene
+            .obstacles
+            .iter()
+            .map(|o| {
+                let (lo, hi) = o.shape.aabb();
+                (lo - r, hi + r, &o.shape)
+            })
+            .collect();
+        let (mut lo, mut hi) = (scene.bounds.min, scene.bounds.max);
+        for (a, b, _) in &boxes {
+            lo = Vec2::new(lo.x.min(a.x), lo.y.min(a.y));
+            hi = Vec2::new(hi.x.max(b.x), hi.y.max(b.y));
+        }
+        // A point on the far edge of a box is in it: the grid reaches a hair beyond.
+        hi = hi + Vec2::new(1e-9 * (1.0 + hi.x.abs()), 1e-9 * (1.0 + hi.y.abs()));
+        let (nx, ny) = (GRID_CELLS, GRID_CELLS);
+        let size = Vec2::new((hi.x - lo.x).max(1e-12), (hi.y - lo.y).max(1e-12));
+        let inv_cell = Vec2::new(nx as f64 / size.x, ny as f64 / size.y);
+        let cell_of = |x: f64, n: usize, lo: f64, inv: f64| (((x - lo) * inv).floor().max(0.0) as usize).min(n - 1);
+        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
+        for (k, (a, b, _)) in boxes.iter().enumerate() {
+            let (x0, x1) = (cell_of(a.x, nx, lo.x, inv_cell.x), cell_of(b.x, nx, lo.x, inv_cell.x));
+            let (y0, y1) = (cell_of(a.y, ny, lo.y, inv_cell.y), cell_of(b.y, ny, lo.y, inv_cell.y));
+            for cy in y0..=y1 {
+                for cx in x0..=x1 {
+                    lists[cy * nx + cx].push(k as u32);
+                }
+            }
+        }
+        let mut starts = Vec::with_capacity(nx * ny + 1);
+        let mut items = Vec::new();
+        starts.push(0);
+        for l in &lists {
+            items.extend_from_slice(l);
+            starts.push(items.len() as u32);
+        }
+        Self { boxes, lo, inv_cell, nx, ny, starts, items }
+    }
+
+    /// The obstacles whose grown box holds `p`, in scene order.
+    fn near(&self, p: Vec2) -> impl Iterator<Item = &Shape> + '_ {
+        let (fx, fy) = ((p.x - self.lo.x) * self.inv_cell.x, (p.y - self.lo.y) * self.inv_cell.y);
+        let inside = fx >= 0.0 && fy >= 0.0 && fx < self.nx as f64 && fy < self.ny as f64;
+        let cell = if inside { (fy as usize).min(self.ny - 1) * self.nx + (fx as usize).min(self.nx - 1) } else { 0 };
+        let list = if inside { &self.items[self.starts[cell] as usize..self.starts[cell + 1] as usize] } else { &[] };
+        list.iter().filter_map(move |&k| {
+            let (lo, hi, shape) = &self.boxes[k as usize];
+            (p.x >= lo.x && p.y >= lo.y && p.x <= hi.x && p.y <= hi.y).then_some(*shape)
+        })
+    }
+}
+
 /// `J_coll = Σ_p Σ_o relu(margin − (sdf_o(p) − r))`, the four walls counted as obstacles, over the
 /// waypoints and `interpolation` evenly spaced points inside each segment, adding `∂J/∂q_i` to
 /// `grad` (an interpolated point passes its gradient to the segment's two ends by its
@@ -57,25 +135,24 @@ pub fn collision_cost(
     traj: &[Vec2],
     grad: &mut [Vec2],
 ) -> f64 {
-    // Broad phase: the hinge is zero farther than `reach` from an obstacle, so a point only needs
-    // the obstacles whose bounding box, grown by `reach`, holds it (the sdf calls dominated the
-    // guided sampler's profile).
-    let reach = robot_radius + margin;
-    let near: Vec<(Vec2, Vec2, &Shape)> = scene
-        .obstacles
-        .iter()
-        .map(|o| {
-            let (lo, hi) = o.shape.aabb();
-            (lo - Vec2::new(reach, reach), hi + Vec2::new(reach, reach), &o.shape)
-        })
-        .collect();
+    let grid = ObstacleGrid::new(scene, robot_radius + margin);
+    collision_cost_on(&grid, scene, robot_radius, margin, interpolation, traj, grad)
+}
+
+/// [`collision_cost`] on a prepared [`ObstacleGrid`] (grown by `robot_radius + margin`).
+fn collision_cost_on(
+    grid: &ObstacleGrid,
+    scene: &Scene,
+    robot_radius: f64,
+    margin: f64,
+    interpolation: usize,
+    traj: &[Vec2],
+    grad: &mut [Vec2],
+) -> f64 {
     let mut j = 0.0;
     let mut hinge = |p: Vec2| {
         let mut g = None;
-        for (lo, hi, shape) in &near {
-            if p.x < lo.x || p.y < lo.y || p.x > hi.x || p.y > hi.y {
-                continue;
-            }
+        for shape in grid.near(p) {
             let (d, n) = shape.sdf_grad(p, robot_radius);
             if d < margin {
                 j += margin - d;
@@ -131,26 +208,59 @@ pub fn smoothness_cost(dt: f64, sigma_gp: f64, traj: &[Vec2], grad: &mut [Vec2])
     j
 }
 
-/// The weighted guidance gradient of one trajectory: endpoints zeroed (they are inpainted) and
-/// each waypoint's gradient clipped to `cfg.clip`. Returns the weighted cost.
-pub fn guidance_gradient(scene: &Scene, robot_radius: f64, cfg: &CostConfig, traj: &[Vec2], out: &mut [Vec2]) -> f64 {
-    let n = traj.len();
-    let mut gc = vec![Vec2::default(); n];
-    let mut gs = vec![Vec2::default(); n];
-    let jc = collision_cost(scene, robot_radius, cfg.collision_margin, cfg.collision_interpolation, traj, &mut gc);
-    let js = smoothness_cost(cfg.dt, cfg.sigma_gp, traj, &mut gs);
-    for i in 0..n {
-        let g = gc[i] * cfg.collision_weight + gs[i] * cfg.smoothness_weight;
-        let norm = g.norm();
-        out[i] = if i == 0 || i + 1 == n {
-            Vec2::default()
-        } else if norm > cfg.clip {
-            g * (cfg.clip / norm)
-        } else {
-            g
-        };
+/// The guidance costs of one scene and robot radius, prepared once for a batch: its
+/// [`ObstacleGrid`] and scratch space, so that a gradient allocates nothing.
+pub struct Guidance<'a> {
+    scene: &'a Scene,
+    robot_radius: f64,
+    cfg: &'a CostConfig,
+    grid: ObstacleGrid<'a>,
+}
+
+impl<'a> Guidance<'a> {
+    /// The costs of `scene` for a robot of `robot_radius`.
+    pub fn new(scene: &'a Scene, robot_radius: f64, cfg: &'a CostConfig) -> Self {
+        Self { scene, robot_radius, cfg, grid: ObstacleGrid::new(scene, robot_radius + cfg.collision_margin) }
     }
-    cfg.collision_weight * jc + cfg.smoothness_weight * js
+
+    /// The weighted guidance gradient of one trajectory into `out`: endpoints zeroed (they are
+    /// inpainted) and each waypoint's gradient clipped to `cfg.clip`; `scratch` holds the two
+    /// costs' gradients (any contents, resized here). Returns the weighted cost.
+    pub fn gradient(&self, traj: &[Vec2], out: &mut [Vec2], scratch: &mut (Vec<Vec2>, Vec<Vec2>)) -> f64 {
+        let (cfg, n) = (self.cfg, traj.len());
+        let (gc, gs) = scratch;
+        gc.clear();
+        gc.resize(n, Vec2::default());
+        gs.clear();
+        gs.resize(n, Vec2::default());
+        let jc = collision_cost_on(
+            &self.grid,
+            self.scene,
+            self.robot_radius,
+            cfg.collision_margin,
+            cfg.collision_interpolation,
+            traj,
+            gc,
+        );
+        let js = smoothness_cost(cfg.dt, cfg.sigma_gp, traj, gs);
+        for i in 0..n {
+            let g = gc[i] * cfg.collision_weight + gs[i] * cfg.smoothness_weight;
+            let norm = g.norm();
+            out[i] = if i == 0 || i + 1 == n {
+                Vec2::default()
+            } else if norm > cfg.clip {
+                g * (cfg.clip / norm)
+            } else {
+                g
+            };
+        }
+        cfg.collision_weight * jc + cfg.smoothness_weight * js
+    }
+}
+
+/// [`Guidance::gradient`] of one trajectory, unprepared.
+pub fn guidance_gradient(scene: &Scene, robot_radius: f64, cfg: &CostConfig, traj: &[Vec2], out: &mut [Vec2]) -> f64 {
+    Guidance::new(scene, robot_radius, cfg).gradient(traj, out, &mut (Vec::new(), Vec::new()))
 }
 
 #[cfg(test)]
@@ -232,6 +342,34 @@ mod tests {
         let mut g = vec![Vec2::default(); 3];
         collision_cost(&s, 0.05, 0.01, 0, &through(0.03), &mut g);
         assert!(g[1].x > 0.99 && g[1].y.abs() < 1e-12, "{:?}", g[1]);
+    }
+
+    #[test]
+    fn the_grid_finds_every_obstacle_a_point_is_near() {
+        // Many small obstacles, some beyond the bounds: the grid's hinge equals the sum over all.
+        let mut obstacles = Vec::new();
+        for k in 0..40 {
+            let c = Vec2::new(-1.3 + 0.065 * k as f64, 0.9 * (k as f64 * 0.7).sin());
+            obstacles.push(if k % 2 == 0 { Obstacle::circle(c, 0.04) } else { Obstacle::rect(c, Vec2::new(0.03, 0.05)) });
+        }
+        let s = Scene { obstacles, ..scene() };
+        let (r, margin) = (0.05, 0.01);
+        let grid = ObstacleGrid::new(&s, r + margin);
+        for i in 0..4000 {
+            let p = Vec2::new(-1.5 + 3.0 * ((i * 37) % 4000) as f64 / 4000.0, -1.2 + 2.4 * ((i * 91) % 4000) as f64 / 4000.0);
+            let near: Vec<*const Shape> = grid.near(p).map(|sh| sh as *const Shape).collect();
+            let brute: Vec<*const Shape> = s
+                .obstacles
+                .iter()
+                .filter(|o| {
+                    let (lo, hi) = o.shape.aabb();
+                    let m = r + margin;
+                    p.x >= lo.x - m && p.y >= lo.y - m && p.x <= hi.x + m && p.y <= hi.y + m
+                })
+                .map(|o| &o.shape as *const Shape)
+                .collect();
+            assert_eq!(near, brute, "at {p:?}");
+        }
     }
 
     #[test]

@@ -23,7 +23,7 @@ pub mod model;
 mod model_file;
 mod normalize;
 mod planners;
-mod registry;
+pub mod registry;
 mod sampler;
 mod schedule;
 mod scripted;

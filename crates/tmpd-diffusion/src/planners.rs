@@ -26,6 +26,8 @@ struct Batch {
     batches: usize,
     /// Batches whose samples started where a retrace prefix ends.
     retraced: usize,
+    /// Network evaluations over the batches.
+    evaluations: usize,
 }
 
 impl Batch {
@@ -48,6 +50,7 @@ impl Batch {
             &retry
         };
         self.batches += 1;
+        self.evaluations += cfg.evaluations(model.schedule());
         self.retraced += usize::from(!prefixes.is_empty());
         let starts: Vec<Vec2> = prefixes.iter().filter_map(|p| p.last().copied()).collect();
         let sreq = SampleRequest {
@@ -82,6 +85,7 @@ impl Batch {
         PlanStats {
             time_s: clock.elapsed_s(),
             batches: Some(self.batches),
+            evaluations: Some(self.evaluations),
             retries: Some(self.retries()),
             samples: Some(self.samples.len()),
             free_samples: Some(self.free.len()),
@@ -116,24 +120,33 @@ impl Default for MpdConfig {
     }
 }
 
+impl MpdConfig {
+    /// The paper's protocol: MPD's schedule with none of ours ([`SamplerConfig::paper_mpd`]).
+    pub fn paper() -> Self {
+        Self { sampler: SamplerConfig::paper_mpd(), ..Self::default() }
+    }
+}
+
 /// The MPD planner.
 pub struct MpdPlanner {
     /// The trained model.
     pub model: Arc<dyn Prior>,
     /// Its settings.
     pub cfg: MpdConfig,
+    /// Its registry name (`mpd`, or `mpd-paper` under the paper's protocol).
+    pub name: &'static str,
 }
 
 impl MpdPlanner {
     /// MPD with its default settings.
     pub fn new(model: Arc<dyn Prior>) -> Self {
-        Self { model, cfg: MpdConfig::default() }
+        Self { model, cfg: MpdConfig::default(), name: "mpd" }
     }
 }
 
 impl Planner for MpdPlanner {
     fn name(&self) -> &'static str {
-        "mpd"
+        self.name
     }
 
     fn settings(&self) -> serde_json::Value {
@@ -255,6 +268,15 @@ impl Default for TmpdConfig {
     }
 }
 
+impl TmpdConfig {
+    /// The paper's protocol: the thermodynamic schedule with none of ours
+    /// ([`SamplerConfig::paper_tmpd`]; with no retries, `unwind` has nothing to do), then
+    /// Algorithm 1 over the diffusion candidates.
+    pub fn paper() -> Self {
+        Self { sampler: SamplerConfig::paper_tmpd(), unwind: false, ..Self::default() }
+    }
+}
+
 /// The TMPD planner: the thermodynamic sampling schedule, then the topological back-end.
 pub struct TmpdPlanner {
     /// The trained model.
@@ -263,6 +285,8 @@ pub struct TmpdPlanner {
     pub cfg: TmpdConfig,
     /// What the last successful query saw and chose (for figures).
     pub last: Option<TmpdDecision>,
+    /// Its registry name (`tmpd`, or `tmpd-paper` under the paper's protocol).
+    pub name: &'static str,
     /// The Topo-VG candidate source (its tangent graph is kept across the steps of a scene).
     topo_vg: TopoVg,
 }
@@ -274,7 +298,7 @@ impl TmpdPlanner {
     }
     /// TMPD with these settings.
     pub fn with_config(model: Arc<dyn Prior>, cfg: TmpdConfig) -> Self {
-        Self { model, cfg, last: None, topo_vg: TopoVg::default() }
+        Self { model, cfg, last: None, name: "tmpd", topo_vg: TopoVg::default() }
     }
 
     /// Topo-VG's best classes under the back-end's veto and budget (none where it finds none).
@@ -303,7 +327,7 @@ impl TmpdPlanner {
 
 impl Planner for TmpdPlanner {
     fn name(&self) -> &'static str {
-        "tmpd"
+        self.name
     }
 
     fn settings(&self) -> serde_json::Value {

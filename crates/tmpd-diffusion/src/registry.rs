@@ -32,6 +32,12 @@ pub enum PlannerKind {
     RrtConnect,
     /// The shortest tangle-free path on the tangent graph (ours: the benchmark's ground truth).
     TopoVg,
+    /// MPD under the paper's protocol: one batch on MPD's schedule, no repair, no retries, none of
+    /// ours ([`MpdConfig::paper`]).
+    MpdPaper,
+    /// TMPD under the paper's protocol: one batch on the thermodynamic schedule, no repair, no
+    /// retries, then Algorithm 1 ([`TmpdConfig::paper`]).
+    TmpdPaper,
 }
 
 impl std::fmt::Display for PlannerKind {
@@ -51,12 +57,12 @@ impl std::str::FromStr for PlannerKind {
 /// Recursively merges `patch` into `base` (objects field by field, anything else replaced). An
 /// object whose `"kind"` differs from the base's is another variant of a tagged enum (a barrier, a
 /// class key): it replaces the base whole.
-fn merge(base: &mut Value, patch: &Value) {
+pub fn merge_settings(base: &mut Value, patch: &Value) {
     match (base, patch) {
         (Value::Object(b), Value::Object(p)) if p.get("kind").is_none_or(|k| b.get("kind") == Some(k)) => {
             for (k, v) in p {
                 match b.get_mut(k) {
-                    Some(slot) => merge(slot, v),
+                    Some(slot) => merge_settings(slot, v),
                     None => {
                         b.insert(k.clone(), v.clone());
                     }
@@ -69,19 +75,31 @@ fn merge(base: &mut Value, patch: &Value) {
 
 impl PlannerKind {
     /// All of them, in table order.
-    pub const ALL: [PlannerKind; 6] = [
+    pub const ALL: [PlannerKind; 8] = [
         PlannerKind::TopoRrt,
         PlannerKind::TopoAstar,
+        PlannerKind::MpdPaper,
         PlannerKind::Mpd,
+        PlannerKind::TmpdPaper,
         PlannerKind::Tmpd,
         PlannerKind::RrtConnect,
         PlannerKind::TopoVg,
     ];
-    /// The planners of Table II (lifelong navigation): the paper's four and the optimum, Topo-VG.
-    pub const TABLE_II: [PlannerKind; 5] =
-        [PlannerKind::TopoAstar, PlannerKind::TopoRrt, PlannerKind::Mpd, PlannerKind::Tmpd, PlannerKind::TopoVg];
-    /// The planners of the paper's Table I (tether-free queries).
-    pub const TABLE_I: [PlannerKind; 2] = [PlannerKind::Mpd, PlannerKind::Tmpd];
+    /// The planners of Table II (lifelong navigation): the paper's four, MPD and TMPD also under
+    /// the paper's protocol, and the optimum, Topo-VG.
+    pub const TABLE_II: [PlannerKind; 7] = [
+        PlannerKind::TopoAstar,
+        PlannerKind::TopoRrt,
+        PlannerKind::MpdPaper,
+        PlannerKind::Mpd,
+        PlannerKind::TmpdPaper,
+        PlannerKind::Tmpd,
+        PlannerKind::TopoVg,
+    ];
+    /// The planners of the paper's Table I (tether-free queries), each also under the paper's
+    /// protocol.
+    pub const TABLE_I: [PlannerKind; 4] =
+        [PlannerKind::MpdPaper, PlannerKind::Mpd, PlannerKind::TmpdPaper, PlannerKind::Tmpd];
 
     /// The command-line and JSON name.
     pub fn name(self) -> &'static str {
@@ -92,6 +110,8 @@ impl PlannerKind {
             PlannerKind::Tmpd => "tmpd",
             PlannerKind::RrtConnect => "rrt-connect",
             PlannerKind::TopoVg => "topo-vg",
+            PlannerKind::MpdPaper => "mpd-paper",
+            PlannerKind::TmpdPaper => "tmpd-paper",
         }
     }
 
@@ -104,6 +124,8 @@ impl PlannerKind {
             PlannerKind::Tmpd => "TMPD",
             PlannerKind::RrtConnect => "RRTConnect",
             PlannerKind::TopoVg => "Topo-VG",
+            PlannerKind::MpdPaper => "MPD (paper protocol)",
+            PlannerKind::TmpdPaper => "TMPD (paper protocol)",
         }
     }
 
@@ -130,12 +152,26 @@ impl PlannerKind {
 
     /// Whether it needs the diffusion model.
     pub fn uses_model(self) -> bool {
-        matches!(self, PlannerKind::Mpd | PlannerKind::Tmpd)
+        matches!(self, PlannerKind::Mpd | PlannerKind::Tmpd | PlannerKind::MpdPaper | PlannerKind::TmpdPaper)
+    }
+
+    /// Whether it is a paper-protocol row (one batch, no repair): such a row may honestly find no
+    /// collision-free sample, or only tangling candidates, where ours would retry.
+    pub fn is_paper_protocol(self) -> bool {
+        matches!(self, PlannerKind::MpdPaper | PlannerKind::TmpdPaper)
+    }
+
+    /// Whether it is TMPD (under either protocol).
+    pub fn is_tmpd(self) -> bool {
+        matches!(self, PlannerKind::Tmpd | PlannerKind::TmpdPaper)
     }
 
     /// Whether it keeps the tether below the tangle threshold (prunes or vetoes tangled paths).
     pub fn is_tether_aware(self) -> bool {
-        matches!(self, PlannerKind::TopoAstar | PlannerKind::TopoRrt | PlannerKind::Tmpd | PlannerKind::TopoVg)
+        matches!(
+            self,
+            PlannerKind::TopoAstar | PlannerKind::TopoRrt | PlannerKind::Tmpd | PlannerKind::TmpdPaper | PlannerKind::TopoVg
+        )
     }
 
     /// The robot radius the benchmark plans and checks this planner at: 0.05, except the paper's
@@ -163,11 +199,11 @@ impl PlannerKind {
     fn add_tether_setting(self, overrides: &mut Value, field: &str, value: Value) {
         let patch = match self {
             PlannerKind::TopoAstar | PlannerKind::TopoRrt | PlannerKind::TopoVg => serde_json::json!({ field: value }),
-            PlannerKind::Tmpd => serde_json::json!({ "backend": { field: value } }),
-            PlannerKind::Mpd | PlannerKind::RrtConnect => return,
+            PlannerKind::Tmpd | PlannerKind::TmpdPaper => serde_json::json!({ "backend": { field: value } }),
+            PlannerKind::Mpd | PlannerKind::MpdPaper | PlannerKind::RrtConnect => return,
         };
         if overrides.is_null() || overrides.is_object() {
-            merge(overrides, &patch);
+            merge_settings(overrides, &patch);
         }
     }
 
@@ -180,6 +216,8 @@ impl PlannerKind {
             PlannerKind::TopoVg => serde_json::to_value(TopoVgConfig::default()),
             PlannerKind::Mpd => serde_json::to_value(MpdConfig::default()),
             PlannerKind::Tmpd => serde_json::to_value(TmpdConfig::default()),
+            PlannerKind::MpdPaper => serde_json::to_value(MpdConfig::paper()),
+            PlannerKind::TmpdPaper => serde_json::to_value(TmpdConfig::paper()),
         };
         v.unwrap_or_default()
     }
@@ -189,7 +227,7 @@ impl PlannerKind {
         let mut v = self.default_settings();
         match overrides {
             Value::Null => {}
-            Value::Object(_) => merge(&mut v, overrides),
+            Value::Object(_) => merge_settings(&mut v, overrides),
             got => return Err(DiffusionError::SettingsNotAnObject { planner: self, got: got.clone() }),
         }
         serde_json::from_value(v).map_err(|source| DiffusionError::InvalidSetting { planner: self, source })
@@ -208,13 +246,15 @@ impl PlannerKind {
             PlannerKind::TopoRrt => Box::new(TopoRrt::new(self.config(overrides)?)),
             PlannerKind::RrtConnect => Box::new(RrtConnect { cfg: self.config(overrides)? }),
             PlannerKind::TopoVg => Box::new(TopoVg::new(self.config(overrides)?)),
-            PlannerKind::Mpd => {
+            PlannerKind::Mpd | PlannerKind::MpdPaper => {
                 let cfg = self.config(overrides)?;
-                Box::new(MpdPlanner { cfg, ..MpdPlanner::new(model()?) })
+                Box::new(MpdPlanner { cfg, name: self.name(), ..MpdPlanner::new(model()?) })
             }
-            PlannerKind::Tmpd => {
+            PlannerKind::Tmpd | PlannerKind::TmpdPaper => {
                 let cfg = self.config(overrides)?;
-                Box::new(TmpdPlanner::with_config(model()?, cfg))
+                let mut p = TmpdPlanner::with_config(model()?, cfg);
+                p.name = self.name();
+                Box::new(p)
             }
         })
     }
@@ -273,14 +313,14 @@ mod tests {
     #[test]
     fn the_veto_mode_reaches_every_tethered_planner_that_has_one() {
         let prior: Arc<dyn Prior> = Arc::new(crate::ScriptedPrior::straight(16));
-        for k in [PlannerKind::TopoAstar, PlannerKind::TopoRrt, PlannerKind::TopoVg, PlannerKind::Tmpd] {
+        for k in PlannerKind::ALL.into_iter().filter(|k| k.is_tether_aware()) {
             let mut v = Value::Null;
             k.add_veto_mode(&mut v, VetoMode::Along);
             let settings = k.build(Some(prior.clone()), &v).map(|p| p.settings()).unwrap_or_default();
-            let mode = if k == PlannerKind::Tmpd { &settings["backend"]["veto"] } else { &settings["veto"] };
+            let mode = if k.is_tmpd() { &settings["backend"]["veto"] } else { &settings["veto"] };
             assert_eq!(mode, "along", "{k}");
             let default = k.default_settings();
-            let mode = if k == PlannerKind::Tmpd { &default["backend"]["veto"] } else { &default["veto"] };
+            let mode = if k.is_tmpd() { &default["backend"]["veto"] } else { &default["veto"] };
             assert_eq!(mode, "end", "{k}: the paper's by default");
         }
         // Other settings stay; a planner without a veto gets nothing.
@@ -293,9 +333,26 @@ mod tests {
     }
 
     #[test]
+    fn the_paper_protocol_rows_run_the_papers_schedules_and_nothing_of_ours() {
+        let mpd: MpdConfig = PlannerKind::MpdPaper.config(&Value::Null).unwrap_or_default();
+        assert_eq!(mpd.sampler, crate::SamplerConfig::paper_mpd());
+        let tmpd: TmpdConfig = PlannerKind::TmpdPaper.config(&Value::Null).unwrap_or_default();
+        assert_eq!(tmpd.sampler, crate::SamplerConfig::paper_tmpd());
+        for s in [&mpd.sampler, &tmpd.sampler] {
+            assert_eq!((s.retries, s.repair_steps, s.denoise_steps, s.final_evaluations), (0, 0, 0, None));
+        }
+        assert_eq!(tmpd.backend, tmpd_plan::BackendConfig::default(), "Algorithm 1 as the paper gives it");
+        assert_eq!(tmpd.candidates, crate::Candidates::Diffusion);
+        // The same schedules as ours apart from our additions.
+        let ours = TmpdConfig::default().sampler;
+        assert_eq!((ours.samples, ours.noise_scale, ours.guide_fraction), (70, 0.8, 0.1));
+        assert_eq!((ours.guide_steps, ours.final_steps), (10, 10));
+    }
+
+    #[test]
     fn nested_overrides_merge_into_the_defaults() {
         let mut v = PlannerKind::Tmpd.default_settings();
-        merge(&mut v, &serde_json::json!({"sampler": {"samples": 100}}));
+        merge_settings(&mut v, &serde_json::json!({"sampler": {"samples": 100}}));
         let cfg: TmpdConfig = serde_json::from_value(v).unwrap_or_default();
         assert_eq!(cfg.sampler.samples, 100);
         assert_eq!(cfg.sampler.noise_scale, TmpdConfig::default().sampler.noise_scale, "the rest stays");

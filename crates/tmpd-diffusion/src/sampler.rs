@@ -1,12 +1,14 @@
-//! Guided DDPM sampling: one loop, driven by a [`SamplerConfig`] — MPD's schedule and TMPD's
-//! "thermodynamic" one (paper Sec. IV-A) are two values of it, not two loops.
+//! Guided diffusion sampling: one loop, driven by a [`SamplerConfig`] — MPD's schedule and TMPD's
+//! "thermodynamic" one (paper Sec. IV-A) are two values of it, not two loops, and so is our few-step
+//! sampler (a subsequence of the T steps, DDIM's family of reverse steps).
 //!
-//! Each denoising step predicts ε, forms x̂₀ (clamped to [-1, 1]) and the posterior mean μ; on guided
-//! steps μ takes `guide_steps` gradient steps on the costs of the *test* scene; then noise
-//! `noise_scale · σ_t · z` is added and the start and goal are inpainted. After the T steps,
-//! `final_steps` noise-free refinements at t = 0 follow.
+//! Each denoising step predicts ε, forms x̂₀ (clamped to [-1, 1]) and the mean of the step to the
+//! next kept t (for the full subsequence and η = 1, DDPM's posterior mean); on guided steps the
+//! mean takes `guide_steps` gradient steps on the costs of the *test* scene per training step it
+//! stands for; then noise `noise_scale · η · σ` is added and the start and goal are inpainted.
+//! After the reverse process, `final_steps` noise-free refinements at t = 0 follow.
 
-use crate::guidance::{CostConfig, guidance_gradient};
+use crate::guidance::{CostConfig, Guidance};
 use crate::{DiffusionError, NoiseSchedule, Normalizer};
 use rand::{Rng, RngExt};
 use rayon::prelude::*;
@@ -68,42 +70,84 @@ pub struct SamplerConfig {
     /// Ours: retry batches are guided from `max(guide_fraction, retry_guide_fraction) · T` down
     /// (guided early, the network re-routes a sample around an obstacle instead of through it).
     pub retry_guide_fraction: f64,
+    /// Ours (issue 17): network evaluations of the reverse process, a subsequence of the T
+    /// training steps ([`NoiseSchedule::subsequence`]) walked by [`NoiseSchedule::skip_coefficients`];
+    /// each kept step takes the guidance of the steps it skips. 0 = all T (the papers' DDPM).
+    pub denoise_steps: usize,
+    /// Ours: how the kept steps bunch towards t = 0 (1 = evenly spaced in t).
+    pub step_power: f64,
+    /// Ours: the reverse process's stochasticity η (1 = ancestral DDPM, the papers'; 0 =
+    /// deterministic DDIM). The added noise is `noise_scale · η · σ` of the skip.
+    pub eta: f64,
+    /// Ours: how many of the final refinements (the first ones) evaluate the network; `None` =
+    /// all (the papers'); the rest are guidance only. At t = 0 the network's correction
+    /// `√(1/ᾱ₀ − 1) ε̂` is a full step to its x̂₀ (ε̂ is scaled by the 1 % noise it expects), so
+    /// the first refinements pull the guided samples back onto the data; later ones mostly
+    /// undo a little of the guidance.
+    pub final_evaluations: Option<usize>,
     /// Guidance costs.
     pub costs: CostConfig,
 }
 
 impl SamplerConfig {
-    /// MPD's schedule (reference README, "Guided sampling": 50 samples, noise × 0.5, guidance on
-    /// t ≤ 6 with 5 gradient steps, 5 final steps), with our repair and retries.
-    pub fn mpd() -> Self {
+    /// MPD's schedule exactly (reference README, "Guided sampling": 50 samples, noise × 0.5,
+    /// guidance on t ≤ 6 with 5 gradient steps, 5 final steps; all 25 DDPM steps), with nothing
+    /// of ours: the paper protocol's rows.
+    pub fn paper_mpd() -> Self {
         Self {
             samples: 50,
             noise_scale: 0.5,
             guide_fraction: 7.0 / 25.0,
             guide_steps: 5,
             final_steps: 5,
-            repair_steps: 50,
-            retries: 8,
+            repair_steps: 0,
+            retries: 0,
             retry_noise_scale: 1.8,
             retry_guide_fraction: 0.7,
+            denoise_steps: 0,
+            step_power: 1.0,
+            eta: 1.0,
+            final_evaluations: None,
             costs: CostConfig::default(),
         }
     }
-    /// TMPD's schedule (paper Sec. IV-A: σ_extra = 0.8, τ_guide = 0.1, n_guide = 10,
-    /// N_samples = 70; 10 final steps), with our repair and retries.
-    pub fn tmpd() -> Self {
+
+    /// TMPD's schedule exactly (paper Sec. IV-A: σ_extra = 0.8, τ_guide = 0.1, n_guide = 10,
+    /// N_samples = 70; 10 final steps; all 25 DDPM steps), with nothing of ours.
+    pub fn paper_tmpd() -> Self {
+        Self { samples: 70, noise_scale: 0.8, guide_fraction: 0.1, guide_steps: 10, final_steps: 10, ..Self::paper_mpd() }
+    }
+
+    /// What we add to a paper's schedule: the repair, the retries and the few-step sampler.
+    fn with_ours(self) -> Self {
         Self {
-            samples: 70,
-            noise_scale: 0.8,
-            guide_fraction: 0.1,
-            guide_steps: 10,
-            final_steps: 10,
             repair_steps: 50,
             retries: 8,
-            retry_noise_scale: 1.8,
-            retry_guide_fraction: 0.7,
-            costs: CostConfig::default(),
+            denoise_steps: 8,
+            step_power: 0.5,
+            final_evaluations: Some(2),
+            ..self
         }
+    }
+
+    /// MPD's schedule with ours ([`Self::with_ours`]).
+    pub fn mpd() -> Self {
+        Self::paper_mpd().with_ours()
+    }
+
+    /// TMPD's schedule with ours ([`Self::with_ours`]).
+    pub fn tmpd() -> Self {
+        Self::paper_tmpd().with_ours()
+    }
+
+    /// Network evaluations of one batch under `schedule`.
+    pub fn evaluations(&self, schedule: &NoiseSchedule) -> usize {
+        schedule.subsequence(self.denoise_steps, self.step_power).len() + self.final_network_steps()
+    }
+
+    /// Final refinements that evaluate the network.
+    fn final_network_steps(&self) -> usize {
+        self.final_evaluations.map_or(self.final_steps, |n| n.min(self.final_steps))
     }
 
     /// The schedule of a retry batch: this one, hotter and guided earlier.
@@ -174,31 +218,53 @@ pub fn sample(
     let mut x: Vec<f64> = (0..b * h * 2).map(|_| standard_normal(rng)).collect();
     inpaint(&mut x);
     let t_max = schedule.len();
-    let guided = |t: usize| (t as f64) < cfg.guide_fraction * t_max as f64;
-    let steps = (0..t_max).rev().chain(std::iter::repeat_n(0, cfg.final_steps));
+    // Guidance steps over the training steps `from..=to`.
+    let guide =
+        |from: usize, to: usize| (from..=to).filter(|&u| (u as f64) < cfg.guide_fraction * t_max as f64).count() * cfg.guide_steps;
+    // The kept steps, each with the step it goes to and the guidance of the steps it skips
+    // (t → s replaces DDPM's steps t, t − 1, …, s + 1); then the final refinements at t = 0.
+    let ts = schedule.subsequence(cfg.denoise_steps, cfg.step_power);
+    let reverse = ts.iter().enumerate().map(|(i, &t)| {
+        let s = ts.get(i + 1).copied();
+        (t, Some(s), guide(s.map_or(0, |s| s + 1), t), true)
+    });
+    let finals = (0..cfg.final_steps).map(|k| (0, None, guide(0, 0), k < cfg.final_network_steps()));
     let scale = norm.scale();
-    for (k, t) in steps.enumerate() {
-        let final_step = k >= t_max;
-        let xf: Vec<f32> = x.iter().map(|&v| v as f32).collect();
-        let eps = model.predict_noise(&xf, b, t)?;
-        if eps.len() != x.len() {
-            return Err(DiffusionError::PredictionShape { expected: x.len(), found: eps.len() });
+    let guidance = Guidance::new(req.scene, req.robot_radius, &cfg.costs);
+    let mut eps = vec![0.0f32; x.len()];
+    for (t, to, guide_steps, network) in reverse.chain(finals) {
+        // `to`: the step a reverse step goes to (`Some(None)`: x₀); `None`: a final refinement.
+        if network {
+            let xf: Vec<f32> = x.iter().map(|&v| v as f32).collect();
+            eps = model.predict_noise(&xf, b, t)?;
+            if eps.len() != x.len() {
+                return Err(DiffusionError::PredictionShape { expected: x.len(), found: eps.len() });
+            }
+            if eps.iter().any(|e| !e.is_finite()) {
+                return Err(DiffusionError::NonFinitePrediction { step: t });
+            }
         }
-        if eps.iter().any(|e| !e.is_finite()) {
-            return Err(DiffusionError::NonFinitePrediction { step: t });
-        }
-        let mut mu: Vec<f64> =
-            x.iter().zip(&eps).map(|(&xt, &e)| schedule.reverse_mean(t, xt, e as f64, final_step)).collect();
-        if guided(t) {
+        let mut mu: Vec<f64> = match to {
+            Some(s) => {
+                let (c1, c2) = schedule.x0_coefficients(t);
+                let (a, bt, _) = schedule.skip_coefficients(t, s, cfg.eta);
+                x.iter().zip(&eps).map(|(&xt, &e)| a * (c1 * xt - c2 * e as f64).clamp(-1.0, 1.0) + bt * xt).collect()
+            }
+            None if network => {
+                x.iter().zip(&eps).map(|(&xt, &e)| schedule.reverse_mean(t, xt, e as f64, true)).collect()
+            }
+            None => x,
+        };
+        if guide_steps > 0 {
             // Samples are guided independently (no randomness): in parallel.
             mu.par_chunks_mut(h * 2).for_each_init(
-                || (vec![Vec2::default(); h], vec![Vec2::default(); h]),
-                |(world, grad), tr| {
-                    for _ in 0..cfg.guide_steps {
+                || (vec![Vec2::default(); h], vec![Vec2::default(); h], (Vec::new(), Vec::new())),
+                |(world, grad, scratch), tr| {
+                    for _ in 0..guide_steps {
                         for (j, w) in world.iter_mut().enumerate() {
                             *w = norm.unnormalize([tr[2 * j], tr[2 * j + 1]]);
                         }
-                        guidance_gradient(req.scene, req.robot_radius, &cfg.costs, world, grad);
+                        guidance.gradient(world, grad, scratch);
                         // μ is in model space: chain-rule the world-space gradient.
                         for (j, gj) in grad.iter().enumerate() {
                             tr[2 * j] -= gj.x * scale[0];
@@ -208,11 +274,14 @@ pub fn sample(
                 },
             );
         }
-        let sigma = if final_step { 0.0 } else { cfg.noise_scale * schedule.posterior_variance(t).sqrt() };
+        let sigma = match to {
+            Some(s) => schedule.skip_coefficients(t, s, cfg.eta).2.sqrt(),
+            None => 0.0,
+        };
         x = mu;
         if sigma > 0.0 {
             for v in &mut x {
-                *v += sigma * standard_normal(rng);
+                *v += cfg.noise_scale * sigma * standard_normal(rng);
             }
         }
         inpaint(&mut x);
@@ -224,7 +293,7 @@ pub fn sample(
                 (0..h).map(|j| norm.unnormalize([x[(i * h + j) * 2], x[(i * h + j) * 2 + 1]])).collect();
             tr[0] = start_of(i);
             tr[h - 1] = req.goal;
-            repair(req, cfg, &mut tr);
+            repair(req, cfg, &guidance, &mut tr);
             tr
         })
         .collect())
@@ -232,7 +301,7 @@ pub fn sample(
 
 /// [`SamplerConfig::repair_steps`]: even arc-length spacing, then cost-gradient steps (world
 /// space, the guidance's own step, shrinking) until the trajectory is collision-free.
-fn repair(req: &SampleRequest, cfg: &SamplerConfig, tr: &mut Vec<Vec2>) {
+fn repair(req: &SampleRequest, cfg: &SamplerConfig, guidance: &Guidance, tr: &mut Vec<Vec2>) {
     let free = |tr: &[Vec2]| tr.windows(2).all(|w| req.scene.segment_is_free(w[0], w[1], req.robot_radius));
     if cfg.repair_steps == 0 || free(tr) {
         return;
@@ -240,9 +309,9 @@ fn repair(req: &SampleRequest, cfg: &SamplerConfig, tr: &mut Vec<Vec2>) {
     let (n, ends) = (tr.len(), (tr[0], tr[tr.len() - 1]));
     *tr = resample_polyline(tr, n);
     (tr[0], tr[n - 1]) = ends;
-    let mut grad = vec![Vec2::default(); tr.len()];
+    let (mut grad, mut scratch) = (vec![Vec2::default(); tr.len()], (Vec::new(), Vec::new()));
     for k in 0..cfg.repair_steps {
-        guidance_gradient(req.scene, req.robot_radius, &cfg.costs, tr, &mut grad);
+        guidance.gradient(tr, &mut grad, &mut scratch);
         // The hinge's gradient has a constant size, so fixed steps oscillate by their own length
         // about the middle of a narrow passage; steps shrinking to a tenth let it settle there.
         let f = 1.0 - 0.9 * k as f64 / cfg.repair_steps as f64;

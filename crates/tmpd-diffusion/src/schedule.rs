@@ -129,6 +129,55 @@ impl NoiseSchedule {
     pub fn posterior_variance(&self, t: usize) -> f64 {
         self.betas[t] * (1.0 - self.alpha_bar_prev(t)) / (1.0 - self.alpha_bars[t])
     }
+
+    /// A reverse step that skips from `t` to `s < t` (`s = None`: to x₀), DDIM's family
+    /// (Song et al. 2021, Eq. 12) written on the clamped x̂₀: `x_s = a · x̂₀ + b · x_t + σ z`.
+    /// Returns `(a, b, σ²)` for the stochasticity `eta`: 1 is the posterior q(x_s | x_t, x̂₀)
+    /// (for `s = t − 1` exactly [`Self::posterior_mean_coefficients`] and
+    /// [`Self::posterior_variance`], so the full subsequence is the DDPM sampler); 0 is
+    /// deterministic DDIM.
+    pub fn skip_coefficients(&self, t: usize, s: Option<usize>, eta: f64) -> (f64, f64, f64) {
+        let (ab, abs) = (self.alpha_bars[t], s.map_or(1.0, |s| self.alpha_bars[s]));
+        // β_{t|s} = 1 − ᾱ_t / ᾱ_s; one step's is β_t itself (no rounding from the ratio).
+        let (beta, alpha) = if s.map_or(t == 0, |s| s + 1 == t) {
+            (self.betas[t], self.alphas[t])
+        } else {
+            (1.0 - ab / abs, ab / abs)
+        };
+        let var = beta * (1.0 - abs) / (1.0 - ab);
+        if eta == 1.0 {
+            return (beta * abs.sqrt() / (1.0 - ab), (1.0 - abs) * alpha.sqrt() / (1.0 - ab), var);
+        }
+        // x_s = √ᾱ_s x̂₀ + c ε', ε' = (x_t − √ᾱ_t x̂₀)/√(1 − ᾱ_t), c = √(1 − ᾱ_s − σ²).
+        let sigma2 = eta * eta * var;
+        let c = (1.0 - abs - sigma2).max(0.0).sqrt() / (1.0 - ab).sqrt();
+        (abs.sqrt() - c * ab.sqrt(), c, sigma2)
+    }
+
+    /// The `k` steps a few-step sampler evaluates the network at, from T − 1 down to 0: `t_i =
+    /// round((T − 1) (i / (k − 1))^power)`, bunched towards t = 0 for `power > 1`, made strictly
+    /// decreasing. `k = 0` or `k ≥ T`: every step (DDPM).
+    pub fn subsequence(&self, k: usize, power: f64) -> Vec<usize> {
+        let t_max = self.len();
+        if k == 0 || k >= t_max {
+            return (0..t_max).rev().collect();
+        }
+        if k == 1 {
+            return vec![t_max - 1];
+        }
+        let mut ts: Vec<usize> = (0..k)
+            .map(|i| ((t_max - 1) as f64 * (i as f64 / (k - 1) as f64).powf(power)).round() as usize)
+            .collect();
+        for i in 1..k {
+            ts[i] = ts[i].max(ts[i - 1] + 1);
+        }
+        // Pushed up from the bottom, the top can overshoot T − 1: pull it back down.
+        for i in (0..k).rev() {
+            ts[i] = ts[i].min(t_max - k + i);
+        }
+        ts.reverse();
+        ts
+    }
 }
 
 #[cfg(test)]
@@ -164,6 +213,47 @@ mod tests {
         assert_eq!(s.posterior_variance(0), 0.0);
         let (m0, mt) = s.posterior_mean_coefficients(0);
         assert!((m0 - 1.0).abs() < 1e-9 && mt == 0.0);
+    }
+
+    #[test]
+    fn a_one_step_skip_is_the_posterior_and_a_long_skip_keeps_the_marginals() {
+        let s = NoiseSchedule::exponential(&ScheduleConfig::default());
+        for t in 0..25usize {
+            let s_prev = t.checked_sub(1);
+            let (a, b, v) = s.skip_coefficients(t, s_prev, 1.0);
+            assert_eq!((a, b), s.posterior_mean_coefficients(t), "t = {t}");
+            assert_eq!(v, s.posterior_variance(t), "t = {t}");
+        }
+        // q(x_s | x_t, x₀) of a skip keeps x_s's marginal: for x_t = √ᾱ_t x₀ + √(1−ᾱ_t) ε and the
+        // true x₀, E[x_s] = √ᾱ_s x₀ and Var[x_s] = 1 − ᾱ_s, for every η.
+        for (t, sub) in [(24, Some(12)), (20, Some(3)), (9, None), (5, Some(0))] {
+            let abs = sub.map_or(1.0, |u| s.alpha_bars[u]);
+            let (ab, x0) = (s.alpha_bars[t], 0.4);
+            for eta in [0.0, 0.5, 1.0] {
+                let (a, b, v) = s.skip_coefficients(t, sub, eta);
+                let mean = a * x0 + b * ab.sqrt() * x0;
+                let var = b * b * (1.0 - ab) + v;
+                assert!((mean - abs.sqrt() * x0).abs() < 1e-9, "t {t} → {sub:?}, η {eta}");
+                assert!((var - (1.0 - abs)).abs() < 1e-9, "t {t} → {sub:?}, η {eta}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_subsequence_runs_from_the_noisiest_step_to_zero() {
+        let s = NoiseSchedule::exponential(&ScheduleConfig::default());
+        assert_eq!(s.subsequence(0, 1.0), (0..25).rev().collect::<Vec<_>>());
+        assert_eq!(s.subsequence(25, 2.0), (0..25).rev().collect::<Vec<_>>());
+        assert_eq!(s.subsequence(5, 1.0), vec![24, 18, 12, 6, 0]);
+        assert_eq!(s.subsequence(1, 1.0), vec![24]);
+        for k in 2..25 {
+            for power in [1.0, 1.5, 2.0, 3.0] {
+                let ts = s.subsequence(k, power);
+                assert_eq!(ts.len(), k, "k {k}, power {power}");
+                assert_eq!((ts[0], ts[k - 1]), (24, 0), "k {k}, power {power}");
+                assert!(ts.windows(2).all(|w| w[0] > w[1]), "k {k}, power {power}: {ts:?}");
+            }
+        }
     }
 
     #[test]

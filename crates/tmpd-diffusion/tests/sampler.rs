@@ -226,3 +226,140 @@ fn a_retry_batch_is_hotter_and_guided_earlier() {
     let early = SamplerConfig { guide_fraction: 0.9, ..SamplerConfig::mpd() };
     assert_eq!(early.retry_schedule().guide_fraction, 0.9);
 }
+
+/// The papers' DDPM loop written out from the math (ε̂ → clamped x̂₀ → posterior mean, guidance on
+/// t < guide_fraction · T, noise `noise_scale · σ_t`, inpainting, then the final refinements), as a
+/// reference for the few-step sampler at the full subsequence.
+fn ddpm_reference(
+    model: &dyn Denoiser,
+    schedule: &NoiseSchedule,
+    norm: &Normalizer,
+    req: &SampleRequest,
+    cfg: &SamplerConfig,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Vec<Vec2>> {
+    let (b, h) = (cfg.samples, model.horizon());
+    let (s, g) = (norm.normalize(req.start), norm.normalize(req.goal));
+    let inpaint = |x: &mut [f64]| {
+        for i in 0..b {
+            x[i * h * 2..i * h * 2 + 2].copy_from_slice(&s);
+            x[(i * h + h - 1) * 2..(i * h + h) * 2].copy_from_slice(&g);
+        }
+    };
+    let mut x: Vec<f64> = (0..b * h * 2).map(|_| tmpd_diffusion::standard_normal(rng)).collect();
+    inpaint(&mut x);
+    let t_max = schedule.len();
+    let steps: Vec<(usize, bool)> =
+        (0..t_max).rev().map(|t| (t, false)).chain(std::iter::repeat_n((0, true), cfg.final_steps)).collect();
+    for (t, final_step) in steps {
+        let xf: Vec<f32> = x.iter().map(|&v| v as f32).collect();
+        let eps = model.predict_noise(&xf, b, t).unwrap();
+        let mut mu: Vec<f64> =
+            x.iter().zip(&eps).map(|(&xt, &e)| schedule.reverse_mean(t, xt, e as f64, final_step)).collect();
+        if (t as f64) < cfg.guide_fraction * t_max as f64 {
+            for tr in mu.chunks_mut(h * 2) {
+                for _ in 0..cfg.guide_steps {
+                    let world: Vec<Vec2> = (0..h).map(|j| norm.unnormalize([tr[2 * j], tr[2 * j + 1]])).collect();
+                    let mut grad = vec![Vec2::default(); h];
+                    tmpd_diffusion::guidance::guidance_gradient(req.scene, req.robot_radius, &cfg.costs, &world, &mut grad);
+                    for (j, gj) in grad.iter().enumerate() {
+                        tr[2 * j] -= gj.x * norm.scale()[0];
+                        tr[2 * j + 1] -= gj.y * norm.scale()[1];
+                    }
+                }
+            }
+        }
+        let sigma = if final_step { 0.0 } else { cfg.noise_scale * schedule.posterior_variance(t).sqrt() };
+        x = mu;
+        if sigma > 0.0 {
+            for v in &mut x {
+                *v += sigma * tmpd_diffusion::standard_normal(rng);
+            }
+        }
+        inpaint(&mut x);
+    }
+    (0..b)
+        .map(|i| {
+            let mut tr: Vec<Vec2> = (0..h).map(|j| norm.unnormalize([x[(i * h + j) * 2], x[(i * h + j) * 2 + 1]])).collect();
+            tr[0] = req.start;
+            tr[h - 1] = req.goal;
+            tr
+        })
+        .collect()
+}
+
+#[test]
+fn at_the_full_subsequence_the_few_step_sampler_is_the_ddpm_sampler() {
+    let (straight, oracle, norm, scene) = straight_through_a_circle();
+    let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: straight[0], goal: straight[63], starts: &[] };
+    for cfg in [SamplerConfig::paper_mpd(), SamplerConfig::paper_tmpd()] {
+        let cfg = SamplerConfig { samples: 12, ..cfg };
+        let reference = ddpm_reference(&oracle, &oracle.schedule, &norm, &req, &cfg, &mut ChaCha8Rng::seed_from_u64(7));
+        for k in [0, 25] {
+            let few = SamplerConfig { denoise_steps: k, step_power: 2.0, ..cfg.clone() };
+            let out = sample(&oracle, &oracle.schedule, &norm, &req, &few, &mut ChaCha8Rng::seed_from_u64(7)).unwrap();
+            assert_eq!(out, reference, "denoise_steps {k}: the same samples, bit for bit");
+        }
+    }
+}
+
+/// Counts the network evaluations of a denoiser.
+struct Counting<'a>(&'a dyn Denoiser, std::sync::atomic::AtomicUsize);
+
+impl Denoiser for Counting<'_> {
+    fn horizon(&self) -> usize {
+        self.0.horizon()
+    }
+    fn predict_noise(&self, x: &[f32], batch: usize, t: usize) -> Result<Vec<f32>, DiffusionError> {
+        self.1.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        self.0.predict_noise(x, batch, t)
+    }
+}
+
+#[test]
+fn a_few_step_sampler_reproduces_the_data_in_as_many_evaluations_as_it_says() {
+    let (up, down) = (arc(64, 0.4), arc(64, -0.4));
+    let (oracle, norm) = setup(&[up.clone(), down.clone()]);
+    let scene = empty_scene();
+    let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: up[0], goal: up[63], starts: &[] };
+    for (k, eta, finals) in [(4, 1.0, None), (6, 0.0, Some(0)), (10, 0.5, Some(3)), (3, 1.0, Some(99))] {
+        let cfg = SamplerConfig {
+            denoise_steps: k,
+            eta,
+            final_evaluations: finals,
+            step_power: 1.5,
+            guide_fraction: 0.0,
+            ..SamplerConfig::tmpd()
+        };
+        let counting = Counting(&oracle, 0.into());
+        let out = sample(&counting, &oracle.schedule, &norm, &req, &cfg, &mut ChaCha8Rng::seed_from_u64(3)).unwrap();
+        let evaluations = counting.1.into_inner();
+        assert_eq!(evaluations, cfg.evaluations(&oracle.schedule));
+        assert_eq!(evaluations, k + finals.map_or(cfg.final_steps, |n| n.min(cfg.final_steps)));
+        let n_up = out.iter().filter(|s| max_dev(s, &up) < 1e-3).count();
+        let n_down = out.iter().filter(|s| max_dev(s, &down) < 1e-3).count();
+        assert_eq!(n_up + n_down, cfg.samples, "k {k}, η {eta}: every sample is a data trajectory");
+        if eta > 0.0 {
+            assert!(n_up >= cfg.samples / 5 && n_down >= cfg.samples / 5, "k {k}: both modes: {n_up} / {n_down}");
+        }
+        let again = sample(&oracle, &oracle.schedule, &norm, &req, &cfg, &mut ChaCha8Rng::seed_from_u64(3)).unwrap();
+        assert_eq!(again, out, "k {k}: same seed, same samples");
+    }
+    // The papers' schedules: T + final_steps evaluations.
+    let schedule = &oracle.schedule;
+    assert_eq!(SamplerConfig::paper_tmpd().evaluations(schedule), 35);
+    assert_eq!(SamplerConfig::paper_mpd().evaluations(schedule), 30);
+}
+
+#[test]
+fn a_few_step_sampler_keeps_the_guidance_of_the_steps_it_skips() {
+    let (straight, oracle, norm, scene) = straight_through_a_circle();
+    let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: straight[0], goal: straight[63], starts: &[] };
+    let clearance = |t: &[Vec2]| t.iter().map(|p| scene.sdf(*p, 0.05).0).fold(f64::INFINITY, f64::min);
+    let mean = |v: &[Vec<Vec2>]| v.iter().map(|t| clearance(t)).sum::<f64>() / v.len() as f64;
+    let cfg = SamplerConfig { repair_steps: 0, denoise_steps: 5, final_evaluations: Some(0), ..SamplerConfig::mpd() };
+    let run = |cfg: &SamplerConfig| sample(&oracle, &oracle.schedule, &norm, &req, cfg, &mut ChaCha8Rng::seed_from_u64(2)).unwrap();
+    let unguided = run(&SamplerConfig { guide_fraction: 0.0, ..cfg.clone() });
+    let guided = run(&cfg);
+    assert!(mean(&guided) > mean(&unguided) + 0.02, "{} vs {}", mean(&guided), mean(&unguided));
+}

@@ -192,6 +192,10 @@ pub struct PlanStats {
     /// TMPD: retry batches whose samples first retrace the executed history.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub retraced: Option<usize>,
+    /// Diffusion planners: network evaluations over all batches (each batch's steps of the
+    /// reverse process and its final refinements that run the network).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub evaluations: Option<usize>,
     /// Diffusion planners: samples drawn over all batches.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub samples: Option<usize>,

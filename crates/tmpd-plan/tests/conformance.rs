@@ -2,7 +2,8 @@
 //! benchmark scenes and trials (`random_scene` + `sample_trial`, seeds 0–2): a found path runs
 //! from the start to the goal and is collision-free at the requested radius (exact segment tests);
 //! a planner's tangle verdict equals the taut tether's; Topo-A*, Topo-RRT and Topo-VG never tangle
-//! (TMPD may return its flagged fallback); bad requests and bad settings give typed errors; stop
+//! (TMPD may return its flagged fallback; the paper-protocol rows, one batch with no repair, may
+//! also end a query with no free sample, a typed error); bad requests and bad settings give typed errors; stop
 //! conditions (time and iterations) end the call; the same seed gives the same path.
 //!
 //! MPD and TMPD run on a [`ScriptedPrior`]: for a registered start/goal pair it predicts the noise
@@ -124,8 +125,10 @@ fn every_planner_meets_the_contract_on_the_same_lifelong_trials() {
                     goal,
                     tether: Some(&tether),
                 };
-                let out = planner.plan(&req, &StopCondition::time(30.0), &mut rng);
-                let out = out.unwrap_or_else(|e| panic!("{k}, trial {t}: {e}"));
+                let out = match planner.plan(&req, &StopCondition::time(30.0), &mut rng) {
+                    Err(PlanError::NoFreeSample { batches: 1, .. }) if k.is_paper_protocol() => break,
+                    out => out.unwrap_or_else(|e| panic!("{k}, trial {t}: {e}")),
+                };
                 let mut after = tether.clone();
                 after.extend(&out.path).unwrap();
                 check_outcome(k, &req, &out, &after);
@@ -216,6 +219,8 @@ fn every_planner_honours_its_iteration_budget_and_its_time_limit() {
         let e = planner.plan(&req, &StopCondition::iterations(budget), &mut ChaCha8Rng::seed_from_u64(0)).unwrap_err();
         match e {
             PlanError::Timeout { iterations, .. } => assert!(iterations <= budget, "{k}: {iterations} > {budget}"),
+            // A paper-protocol row has no retries: its one batch is all it draws.
+            PlanError::NoFreeSample { batches: 1, .. } if k.is_paper_protocol() => {}
             // Topo-A* may exhaust the walled-off lattice first.
             PlanError::SearchExhausted { expanded, .. } => assert!(expanded <= budget, "{k}: {expanded}"),
             e => panic!("{k}: {e}"),
@@ -227,6 +232,7 @@ fn every_planner_honours_its_iteration_budget_and_its_time_limit() {
             PlanError::Timeout { iterations, .. } => {
                 assert!(iterations <= if k.uses_model() { 1 } else { 64 }, "{k}: {iterations}")
             }
+            PlanError::NoFreeSample { batches: 1, .. } if k.is_paper_protocol() => {}
             e => panic!("{k}: {e}"),
         }
     }
@@ -253,7 +259,10 @@ fn topo_planners_avoid_the_tangle_that_the_shortest_path_makes() {
         let mut after = tether.clone();
         after.extend(&out.path).unwrap();
         check_outcome(k, &req, &out, &after);
-        assert!(after.max_abs_winding() < 0.95, "{k}: {}", after.max_abs_winding());
+        // A paper-protocol row has no retries: its flagged fallback is an honest answer.
+        if !k.is_paper_protocol() {
+            assert!(after.max_abs_winding() < 0.95, "{k}: {}", after.max_abs_winding());
+        }
     }
 }
 
@@ -319,7 +328,7 @@ fn every_tethered_planner_keeps_within_a_tether_length_budget() {
     for k in PlannerKind::ALL.into_iter().filter(|k| k.is_tether_aware()) {
         for budget in [None, Some(2.0), Some(1.0)] {
             let mut overrides = serde_json::json!({});
-            if k == PlannerKind::Tmpd {
+            if k.is_tmpd() {
                 overrides["candidates"] = serde_json::json!("diffusion+topo-vg");
             }
             k.add_tether_length(&mut overrides, budget);

@@ -412,3 +412,50 @@ fn the_results_page_is_one_file_with_every_step_inlined() {
     }
     fails_with(&tmpd(&["bench", "view", &s(&d.join("none"))]), "cannot read results file");
 }
+
+#[test]
+fn the_paper_protocol_rows_draw_one_paper_batch_and_every_step_records_what_it_drew() {
+    let d = dir("paper-rows");
+    let out = d.join("run");
+    let few = r#"tmpd={"sampler":{"denoise_steps":4,"final_evaluations":1}}"#;
+    let args = ["bench", "single", "--planners", "mpd-paper,tmpd", "--trials", "2", "--seed", "4", "--no-figures"];
+    ok(&tmpd(&[&args[..], &["--config", few, "--out", &s(&out)]].concat()));
+    let read = |f: &str| std::fs::read_to_string(out.join(f)).unwrap();
+    let results: serde_json::Value = serde_json::from_str(&read("results.json")).unwrap();
+    let settings = &results["config"]["settings"];
+    assert_eq!(settings["tmpd"]["sampler"]["denoise_steps"], 4, "--config reaches the planner");
+    assert_eq!(settings["tmpd"]["sampler"]["samples"], 70, "the rest stays at the defaults");
+    assert_eq!(settings["mpd-paper"]["sampler"]["retries"], 0);
+    assert_eq!(settings["mpd-paper"]["sampler"]["repair_steps"], 0);
+    assert_eq!(results["config"]["lifelong"]["scenes"], 1, "Table I's own scenes");
+    let mut steps = 0;
+    for line in read("trials.jsonl").lines() {
+        let r: serde_json::Value = serde_json::from_str(line).unwrap();
+        for step in r["steps"].as_array().unwrap() {
+            let Some(stats) = step.get("stats").filter(|s| s.is_object()) else { continue };
+            let batches = stats["batches"].as_u64().unwrap();
+            let per_batch = if r["planner"] == "mpd-paper" { 25 + 5 } else { 4 + 1 };
+            assert_eq!(stats["evaluations"].as_u64(), Some(per_batch * batches), "{stats}");
+            if r["planner"] == "mpd-paper" {
+                assert_eq!((batches, stats["retries"].as_u64()), (1, Some(0)), "one batch, no retries");
+            }
+            assert!(stats["samples"].as_u64().unwrap() >= stats["free_samples"].as_u64().unwrap());
+            steps += 1;
+        }
+    }
+    assert!(steps >= 3, "{steps} steps recorded their stats");
+    let sampling = &results["planners"]["mpd-paper"]["sampling"];
+    assert_eq!(sampling["evaluations_mean"], 30.0);
+    assert_eq!(sampling["retried"], 0.0);
+    assert_eq!(sampling["trials_without_retry"], 1.0);
+    assert!(read("table.md").contains("MPD (paper protocol)"));
+    // Bad settings fail before any trial, naming the planner.
+    let bad = |config: &str, needle: &str| {
+        fails_with(&tmpd(&[&args[..], &["--config", config, "--out", &s(&d.join("bad"))]].concat()), needle);
+    };
+    bad(r#"tmpd={"sampler":{"denoise_stepz":4}}"#, "denoise_stepz");
+    bad(r#"topo-vg={}"#, "no planner 'topo-vg'");
+    bad("tmpd=[1]", "JSON object");
+    bad("tmpd", "PLANNER=JSON");
+    assert!(!d.join("bad").join("trials.jsonl").exists());
+}

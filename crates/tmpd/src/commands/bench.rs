@@ -104,6 +104,11 @@ struct Common {
     /// settles in the tether model's homotopy class (`tether.jsonl`, `results.json` "tether_sim").
     #[arg(long)]
     simulate_tether: bool,
+    /// Settings of one planner, `PLANNER=JSON`, merged into its defaults by field like `tmpd plan
+    /// --config` (repeatable), e.g. `tmpd='{"sampler":{"denoise_steps":6}}'`. Recorded in
+    /// `config.json` → `settings`.
+    #[arg(long = "config", value_name = "PLANNER=JSON")]
+    config: Vec<String>,
 }
 
 #[derive(clap::Args)]
@@ -111,7 +116,8 @@ struct Ablation {
     #[command(flatten)]
     common: Common,
     /// A sweep `FIELD=v1,v2,...` over a `SamplerConfig` field of TMPD (repeatable); default: the
-    /// paper's four (noise_scale, samples, guide_fraction, guide_steps).
+    /// paper's four (noise_scale, samples, guide_fraction, guide_steps) and ours (denoise_steps,
+    /// retries).
     #[arg(long)]
     sweep: Vec<String>,
 }
@@ -123,6 +129,7 @@ pub fn run(a: Args) -> Result<()> {
         Which::Single(c) => {
             let mut cfg = LifelongConfig::default();
             cfg.trial.waypoints = 1;
+            cfg.scenes = 1;
             lifelong(&c, &PlannerKind::TABLE_I, cfg)
         }
         Which::Ablation(a) => ablation(&a),
@@ -152,6 +159,7 @@ fn merge(out: &Path, dirs: &[PathBuf], model: Option<&Path>, no_figures: bool) -
             planners,
             model,
             sampler: serde_json::from_value(config["sampler"].clone())?,
+            settings: Vec::new(),
             jobs: None,
             veto: Default::default(),
             candidates: Default::default(),
@@ -226,18 +234,39 @@ fn spec(
     }
     let mut cfg = cfg;
     cfg.tether_length = c.tether_length;
-    Ok(RunSpec {
+    let mut settings = Vec::new();
+    for item in &c.config {
+        let (name, json) =
+            item.split_once('=').with_context(|| format!("--config '{item}': expected PLANNER=JSON"))?;
+        let k: PlannerKind = name.trim().parse()?;
+        if !planners.contains(&k) {
+            bail!("--config {k}: the run has no planner '{k}' (--planners)");
+        }
+        let v: serde_json::Value =
+            serde_json::from_str(json).with_context(|| format!("--config {k}: '{json}' is not JSON"))?;
+        if !v.is_object() {
+            bail!("--config {k}: expected a JSON object of settings, got {v}");
+        }
+        settings.push((k, v));
+    }
+    let spec = RunSpec {
         cfg,
         seed: c.seed,
         trials: c.trials,
         planners,
         model,
         sampler,
+        settings,
         jobs: c.jobs,
         veto: c.veto.into(),
         candidates: c.candidates,
         shard: c.shard,
-    })
+    };
+    // A bad setting is an error now, not after the first trials.
+    for &k in &spec.planners {
+        spec.planner(k).with_context(|| format!("--config {k}"))?;
+    }
+    Ok(spec)
 }
 
 fn execute(spec: &RunSpec, dir: &Path, label: &str) -> Result<Vec<tmpd_bench::TrialRecord>> {
@@ -302,9 +331,16 @@ fn report_figure(what: &str, path: &Path, drawn: Result<usize>) {
     }
 }
 
-/// The paper's sweeps (Table III).
-const PAPER_SWEEPS: [&str; 4] =
-    ["noise_scale=0.5,0.8,1.8,3.0", "samples=30,70,100,120", "guide_fraction=0.1,0.3,0.7", "guide_steps=5,10,15"];
+/// Table III's sweeps: the paper's four, then ours: the few-step sampler's evaluations of the
+/// reverse process, and the retries (0: our schedule's first batch alone).
+const DEFAULT_SWEEPS: [&str; 6] = [
+    "noise_scale=0.5,0.8,1.8,3.0",
+    "samples=30,70,100,120",
+    "guide_fraction=0.1,0.3,0.7",
+    "guide_steps=5,10,15",
+    "denoise_steps=4,6,8,10,25",
+    "retries=0,8",
+];
 
 /// `base` with `field` set to `value` (through serde, so any field of the config can be swept).
 fn with_field(base: &SamplerConfig, field: &str, value: &str) -> Result<SamplerConfig> {
@@ -317,9 +353,9 @@ fn with_field(base: &SamplerConfig, field: &str, value: &str) -> Result<SamplerC
 fn ablation(a: &Ablation) -> Result<()> {
     let c = &a.common;
     let sweeps: Vec<String> =
-        if a.sweep.is_empty() { PAPER_SWEEPS.map(String::from).to_vec() } else { a.sweep.clone() };
+        if a.sweep.is_empty() { DEFAULT_SWEEPS.map(String::from).to_vec() } else { a.sweep.clone() };
     let mut table = String::from(
-        "| Hyperparameter | Value | Trials | Collision-free reach | Tangle-free | Tangle-free (along) | Time/step (s) | Median time (s) | Smoothness |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| Hyperparameter | Value | Trials | Collision-free reach | Tangle-free | Tangle-free (along) | Time/step (s) | Median time (s) | Evaluations/step | Steps retried | Length / optimum, median | Smoothness |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     // The sweeps share their default value: a setting equal to one already run reuses its trials
     // (same config, same seed: the same run) instead of running them again.
@@ -336,6 +372,7 @@ fn ablation(a: &Ablation) -> Result<()> {
                     out: c.out.clone(),
                     model: c.model.clone(),
                     ompl_log: None,
+                    config: c.config.clone(),
                     ..*c
                 },
                 &[PlannerKind::Tmpd],
@@ -353,8 +390,11 @@ fn ablation(a: &Ablation) -> Result<()> {
             };
             let all: Vec<&tmpd_bench::TrialRecord> = records.iter().collect();
             let m = report::summarize(&all, spec.cfg.smoothness_points);
+            let evaluations = m.sampling.and_then(|s| s.evaluations_mean).map_or("–".into(), |e| format!("{e:.1}"));
+            let retried = m.sampling.map_or("–".into(), |s| format!("{:.1} %", 100.0 * s.retried));
+            let ratio = m.length_ratio.map_or("–".into(), |r| format!("{:.3}", r.median));
             table += &format!(
-                "| {field} | {value} | {} | {:.1} % | {:.1} % | {:.1} % | {:.2} ± {:.2} | {:.3} | {:.1} ± {:.1} |\n",
+                "| {field} | {value} | {} | {:.1} % | {:.1} % | {:.1} % | {:.2} ± {:.2} | {:.3} | {evaluations} | {retried} | {ratio} | {:.1} ± {:.1} |\n",
                 m.trials,
                 100.0 * m.reach,
                 100.0 * m.tangle_free,
