@@ -25,7 +25,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 fn main() {
     let n: usize = std::env::args().nth(1).map_or(30, |a| a.parse().unwrap());
     let mut v = serde_json::to_value(SamplerConfig::tmpd()).unwrap();
-    let patch: serde_json::Value = serde_json::from_str(&std::env::var("VARIANT").unwrap_or_else(|_| "{}".into())).unwrap();
+    let patch: serde_json::Value =
+        serde_json::from_str(&std::env::var("VARIANT").unwrap_or_else(|_| "{}".into())).unwrap();
     for (k, x) in patch.as_object().unwrap() {
         v[k] = x.clone();
     }

@@ -1,10 +1,16 @@
 //! Metrics over trial records (paper Sec. V-A, "Evaluation Metrics") and the tables.
 
-use crate::lifelong::{TrialRecord, points};
+use crate::lifelong::{TrialRecord, points, replay_steps};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use tmpd_diffusion::PlannerKind;
-use tmpd_geom::{polyline_length, resample_polyline, smoothness};
+use tmpd_geom::{Scene, polyline_length, resample_polyline, smoothness};
+
+/// The friction coefficient and the tension ratio at which `results.json` reports the final
+/// tether's capstan ratio (issue 20: μ = 0.3, K = 5).
+pub const CAPSTAN_MU: f64 = 0.3;
+/// See [`CAPSTAN_MU`].
+pub const CAPSTAN_MAX_RATIO: f64 = 5.0;
 
 /// Mean and standard deviation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -88,6 +94,50 @@ pub struct PlannerSummary {
     /// Diffusion planners: what their planned steps drew (from each step's `stats`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sampling: Option<SamplingSummary>,
+    /// The capstan ratio `e^{μθ}` of the final taut tether (θ: its total wrap angle), over the
+    /// reached trials (issue 20); `None` where no trial reached.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub capstan: Option<CapstanSummary>,
+}
+
+/// How hard the final tether holds by friction (issue 20): by the capstan equation the robot
+/// pulls `e^{μθ}` times the anchor's tension to slide it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CapstanSummary {
+    /// Friction coefficient ([`CAPSTAN_MU`]).
+    pub mu: f64,
+    /// The tension ratio a tether must stay under ([`CAPSTAN_MAX_RATIO`]).
+    pub max_ratio: f64,
+    /// `e^{μθ}` of the final taut tether, over the reached trials.
+    pub ratio: MeanMedianP90,
+    /// Fraction of the trials that reached every waypoint with a final ratio below `max_ratio`.
+    pub under: f64,
+}
+
+/// The total wrap angle of a record's final taut tether (its executed steps replayed).
+fn final_wrap(rec: &TrialRecord) -> Option<f64> {
+    let scene = Scene::from_json_value(&rec.scene).ok()?;
+    let mut last = None;
+    replay_steps(&scene, rec, &mut |_, _, _, tether, ok| {
+        if ok {
+            last = Some(tether.wrap_angles().iter().sum::<f64>());
+        }
+        Ok(())
+    })
+    .ok()?;
+    last
+}
+
+/// [`CapstanSummary`] over `records`, `None` where none reached.
+fn capstan(records: &[&TrialRecord]) -> Option<CapstanSummary> {
+    let ratios: Vec<f64> =
+        records.iter().filter(|r| r.reach).filter_map(|r| final_wrap(r)).map(|w| (CAPSTAN_MU * w).exp()).collect();
+    Some(CapstanSummary {
+        mu: CAPSTAN_MU,
+        max_ratio: CAPSTAN_MAX_RATIO,
+        ratio: mean_median_p90(&ratios)?,
+        under: ratios.iter().filter(|&&r| r < CAPSTAN_MAX_RATIO).count() as f64 / records.len().max(1) as f64,
+    })
 }
 
 /// What the diffusion planners' steps drew, over the steps that planned (issue 17).
@@ -211,6 +261,7 @@ pub fn summarize(records: &[&TrialRecord], smoothness_points: usize) -> PlannerS
             .then(|| frac(records.iter().filter(|r| r.within_tether_length == Some(true)).count())),
         chose_topo_vg: (!chose.is_empty()).then(|| chose.iter().filter(|&&c| c).count() as f64 / chose.len() as f64),
         sampling: sampling(records),
+        capstan: capstan(records),
     }
 }
 

@@ -243,3 +243,28 @@ fn the_sampling_summary_counts_what_the_steps_drew() {
     let b = record(1, vec![step(vec![[0.0, 0.0], [1.0, 0.0]], 0.1, true, true)], true, true, 1.0);
     assert!(summarize(&[&b], 64).sampling.is_none());
 }
+
+#[test]
+fn the_capstan_summary_is_e_to_the_mu_theta_of_the_final_tether() {
+    // From the anchor (−0.6, 0) over a circle of radius 0.2 to (0.6, 0): the final taut tether
+    // wraps the circle between its two tangent points, θ = π − 2·acos(0.2 / 0.6).
+    let scene = tmpd_geom::Scene::new(
+        tmpd_geom::Bounds::square(1.0),
+        vec![tmpd_geom::Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)],
+    );
+    let over = vec![[-0.6, 0.0], [-0.3, 0.35], [0.3, 0.35], [0.6, 0.0]];
+    let mut wrapped = record(0, vec![step(over, 1.0, true, true)], true, true, 0.0);
+    wrapped.scene = scene.to_json_value();
+    wrapped.anchor = [-0.6, 0.0];
+    let mut straight = record(1, vec![step(vec![[-0.6, -0.5], [0.6, -0.5]], 1.0, true, true)], true, true, 0.0);
+    straight.scene = wrapped.scene.clone();
+    straight.anchor = [-0.6, -0.5];
+    let unreached = record(2, vec![step(vec![], 1.0, false, true)], false, false, 0.0);
+    let c = summarize(&[&wrapped, &straight, &unreached], 64).capstan.unwrap();
+    let theta = std::f64::consts::PI - 2.0 * (0.2f64 / 0.6).acos();
+    let expected = (tmpd_bench::report::CAPSTAN_MU * theta).exp();
+    // Over the two reached trials: 1 (no contact) and e^{μθ}.
+    assert!((c.ratio.mean - 0.5 * (1.0 + expected)).abs() < 1e-3, "{c:?} vs {expected}");
+    assert!((c.ratio.p90 - expected).abs() < 1e-3, "{c:?}");
+    assert!((c.under - 2.0 / 3.0).abs() < 1e-12, "both reached trials are under K = 5, of three");
+}

@@ -350,13 +350,20 @@ mod tests {
         let mut obstacles = Vec::new();
         for k in 0..40 {
             let c = Vec2::new(-1.3 + 0.065 * k as f64, 0.9 * (k as f64 * 0.7).sin());
-            obstacles.push(if k % 2 == 0 { Obstacle::circle(c, 0.04) } else { Obstacle::rect(c, Vec2::new(0.03, 0.05)) });
+            obstacles.push(if k % 2 == 0 {
+                Obstacle::circle(c, 0.04)
+            } else {
+                Obstacle::rect(c, Vec2::new(0.03, 0.05))
+            });
         }
         let s = Scene { obstacles, ..scene() };
         let (r, margin) = (0.05, 0.01);
         let grid = ObstacleGrid::new(&s, r + margin);
         for i in 0..4000 {
-            let p = Vec2::new(-1.5 + 3.0 * ((i * 37) % 4000) as f64 / 4000.0, -1.2 + 2.4 * ((i * 91) % 4000) as f64 / 4000.0);
+            let p = Vec2::new(
+                -1.5 + 3.0 * ((i * 37) % 4000) as f64 / 4000.0,
+                -1.2 + 2.4 * ((i * 91) % 4000) as f64 / 4000.0,
+            );
             let near: Vec<*const Shape> = grid.near(p).map(|sh| sh as *const Shape).collect();
             let brute: Vec<*const Shape> = s
                 .obstacles

@@ -170,7 +170,11 @@ impl PlannerKind {
     pub fn is_tether_aware(self) -> bool {
         matches!(
             self,
-            PlannerKind::TopoAstar | PlannerKind::TopoRrt | PlannerKind::Tmpd | PlannerKind::TmpdPaper | PlannerKind::TopoVg
+            PlannerKind::TopoAstar
+                | PlannerKind::TopoRrt
+                | PlannerKind::Tmpd
+                | PlannerKind::TmpdPaper
+                | PlannerKind::TopoVg
         )
     }
 

@@ -115,19 +115,19 @@ impl SamplerConfig {
     /// TMPD's schedule exactly (paper Sec. IV-A: σ_extra = 0.8, τ_guide = 0.1, n_guide = 10,
     /// N_samples = 70; 10 final steps; all 25 DDPM steps), with nothing of ours.
     pub fn paper_tmpd() -> Self {
-        Self { samples: 70, noise_scale: 0.8, guide_fraction: 0.1, guide_steps: 10, final_steps: 10, ..Self::paper_mpd() }
+        Self {
+            samples: 70,
+            noise_scale: 0.8,
+            guide_fraction: 0.1,
+            guide_steps: 10,
+            final_steps: 10,
+            ..Self::paper_mpd()
+        }
     }
 
     /// What we add to a paper's schedule: the repair, the retries and the few-step sampler.
     fn with_ours(self) -> Self {
-        Self {
-            repair_steps: 50,
-            retries: 8,
-            denoise_steps: 8,
-            step_power: 0.5,
-            final_evaluations: Some(2),
-            ..self
-        }
+        Self { repair_steps: 50, retries: 8, denoise_steps: 8, step_power: 0.5, final_evaluations: Some(2), ..self }
     }
 
     /// MPD's schedule with ours ([`Self::with_ours`]).
@@ -219,8 +219,9 @@ pub fn sample(
     inpaint(&mut x);
     let t_max = schedule.len();
     // Guidance steps over the training steps `from..=to`.
-    let guide =
-        |from: usize, to: usize| (from..=to).filter(|&u| (u as f64) < cfg.guide_fraction * t_max as f64).count() * cfg.guide_steps;
+    let guide = |from: usize, to: usize| {
+        (from..=to).filter(|&u| (u as f64) < cfg.guide_fraction * t_max as f64).count() * cfg.guide_steps
+    };
     // The kept steps, each with the step it goes to and the guidance of the steps it skips
     // (t → s replaces DDPM's steps t, t − 1, …, s + 1); then the final refinements at t = 0.
     let ts = schedule.subsequence(cfg.denoise_steps, cfg.step_power);

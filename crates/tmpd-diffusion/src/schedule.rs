@@ -139,11 +139,8 @@ impl NoiseSchedule {
     pub fn skip_coefficients(&self, t: usize, s: Option<usize>, eta: f64) -> (f64, f64, f64) {
         let (ab, abs) = (self.alpha_bars[t], s.map_or(1.0, |s| self.alpha_bars[s]));
         // β_{t|s} = 1 − ᾱ_t / ᾱ_s; one step's is β_t itself (no rounding from the ratio).
-        let (beta, alpha) = if s.map_or(t == 0, |s| s + 1 == t) {
-            (self.betas[t], self.alphas[t])
-        } else {
-            (1.0 - ab / abs, ab / abs)
-        };
+        let (beta, alpha) =
+            if s.map_or(t == 0, |s| s + 1 == t) { (self.betas[t], self.alphas[t]) } else { (1.0 - ab / abs, ab / abs) };
         let var = beta * (1.0 - abs) / (1.0 - ab);
         if eta == 1.0 {
             return (beta * abs.sqrt() / (1.0 - ab), (1.0 - abs) * alpha.sqrt() / (1.0 - ab), var);
@@ -165,9 +162,8 @@ impl NoiseSchedule {
         if k == 1 {
             return vec![t_max - 1];
         }
-        let mut ts: Vec<usize> = (0..k)
-            .map(|i| ((t_max - 1) as f64 * (i as f64 / (k - 1) as f64).powf(power)).round() as usize)
-            .collect();
+        let mut ts: Vec<usize> =
+            (0..k).map(|i| ((t_max - 1) as f64 * (i as f64 / (k - 1) as f64).powf(power)).round() as usize).collect();
         for i in 1..k {
             ts[i] = ts[i].max(ts[i - 1] + 1);
         }

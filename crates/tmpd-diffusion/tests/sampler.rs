@@ -261,7 +261,13 @@ fn ddpm_reference(
                 for _ in 0..cfg.guide_steps {
                     let world: Vec<Vec2> = (0..h).map(|j| norm.unnormalize([tr[2 * j], tr[2 * j + 1]])).collect();
                     let mut grad = vec![Vec2::default(); h];
-                    tmpd_diffusion::guidance::guidance_gradient(req.scene, req.robot_radius, &cfg.costs, &world, &mut grad);
+                    tmpd_diffusion::guidance::guidance_gradient(
+                        req.scene,
+                        req.robot_radius,
+                        &cfg.costs,
+                        &world,
+                        &mut grad,
+                    );
                     for (j, gj) in grad.iter().enumerate() {
                         tr[2 * j] -= gj.x * norm.scale()[0];
                         tr[2 * j + 1] -= gj.y * norm.scale()[1];
@@ -280,7 +286,8 @@ fn ddpm_reference(
     }
     (0..b)
         .map(|i| {
-            let mut tr: Vec<Vec2> = (0..h).map(|j| norm.unnormalize([x[(i * h + j) * 2], x[(i * h + j) * 2 + 1]])).collect();
+            let mut tr: Vec<Vec2> =
+                (0..h).map(|j| norm.unnormalize([x[(i * h + j) * 2], x[(i * h + j) * 2 + 1]])).collect();
             tr[0] = req.start;
             tr[h - 1] = req.goal;
             tr
@@ -358,7 +365,9 @@ fn a_few_step_sampler_keeps_the_guidance_of_the_steps_it_skips() {
     let clearance = |t: &[Vec2]| t.iter().map(|p| scene.sdf(*p, 0.05).0).fold(f64::INFINITY, f64::min);
     let mean = |v: &[Vec<Vec2>]| v.iter().map(|t| clearance(t)).sum::<f64>() / v.len() as f64;
     let cfg = SamplerConfig { repair_steps: 0, denoise_steps: 5, final_evaluations: Some(0), ..SamplerConfig::mpd() };
-    let run = |cfg: &SamplerConfig| sample(&oracle, &oracle.schedule, &norm, &req, cfg, &mut ChaCha8Rng::seed_from_u64(2)).unwrap();
+    let run = |cfg: &SamplerConfig| {
+        sample(&oracle, &oracle.schedule, &norm, &req, cfg, &mut ChaCha8Rng::seed_from_u64(2)).unwrap()
+    };
     let unguided = run(&SamplerConfig { guide_fraction: 0.0, ..cfg.clone() });
     let guided = run(&cfg);
     assert!(mean(&guided) > mean(&unguided) + 0.02, "{} vs {}", mean(&guided), mean(&unguided));

@@ -236,8 +236,7 @@ fn spec(
     cfg.tether_length = c.tether_length;
     let mut settings = Vec::new();
     for item in &c.config {
-        let (name, json) =
-            item.split_once('=').with_context(|| format!("--config '{item}': expected PLANNER=JSON"))?;
+        let (name, json) = item.split_once('=').with_context(|| format!("--config '{item}': expected PLANNER=JSON"))?;
         let k: PlannerKind = name.trim().parse()?;
         if !planners.contains(&k) {
             bail!("--config {k}: the run has no planner '{k}' (--planners)");
