@@ -6,6 +6,8 @@
 //! candidate passes only if history ∪ every prefix of it does too: the paper's check at the end
 //! lets a step wind an obstacle past the threshold and back. With a tether length budget (ours,
 //! issue 16), a candidate passes only if its taut tether stays within the budget at every instant.
+//! With the capstan veto (ours, issue 20), only if its taut tether's capstan ratio `e^{μθ}` (θ: the
+//! total angle it wraps its obstacles) stays below `max_ratio`: a tether the robot can still slide.
 
 use crate::PlanError;
 use serde::{Deserialize, Serialize};
@@ -33,6 +35,20 @@ pub struct BackendConfig {
     /// Tether length budget (`None`: none, the paper's): a candidate passes only if the taut
     /// tether of history ∪ every prefix of it stays within it.
     pub tether_length: Option<f64>,
+    /// The capstan (snag) veto, besides the winding veto (`None`: none, the paper's).
+    pub capstan: Option<CapstanVeto>,
+}
+
+/// The capstan veto (issue 20): a candidate passes only if the taut tether of history ∪ it holds
+/// `e^{μθ} < max_ratio` (`TetherState::capstan_ratio`): by the capstan equation, the robot pulls
+/// at most `max_ratio` times the anchor's tension to slide it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CapstanVeto {
+    /// Coulomb friction coefficient at the contacts.
+    pub mu: f64,
+    /// The largest tension ratio allowed (> 1).
+    pub max_ratio: f64,
 }
 
 impl Default for BackendConfig {
@@ -45,6 +61,7 @@ impl Default for BackendConfig {
             class_key: ClassKey::Exact,
             veto: VetoMode::End,
             tether_length: None,
+            capstan: None,
         }
     }
 }
@@ -90,6 +107,19 @@ pub fn select(
     crate::planner::check_class_key("backend.class_key.tolerance", &cfg.class_key)?;
     if let Some(limit) = cfg.tether_length {
         crate::planner::check_positive("backend.tether_length", limit, true)?;
+    }
+    if let Some(c) = cfg.capstan {
+        if !(c.mu.is_finite() && c.mu >= 0.0) {
+            return Err(PlanError::InvalidSetting {
+                field: "backend.capstan.mu",
+                value: c.mu,
+                expected: "a finite number ≥ 0",
+            });
+        }
+        if !(c.max_ratio > 1.0) {
+            let (field, value) = ("backend.capstan.max_ratio", c.max_ratio);
+            return Err(PlanError::InvalidSetting { field, value, expected: "a number > 1" });
+        }
     }
     if !cfg.length_weight.is_finite() {
         let (field, value) = ("backend.length_weight", cfg.length_weight);
@@ -153,7 +183,8 @@ pub fn select(
             Ok(cfg.tether_length.is_none()
                 || within_tether_length(cfg.tether_length, tether.max_taut_length_along(cand)?))
         };
-        if veto.allows(next.winding()) && (cfg.veto == VetoMode::End || along()) && budget()? {
+        let slides = || cfg.capstan.is_none_or(|c| next.capstan_ratio(c.mu) < c.max_ratio);
+        if veto.allows(next.winding()) && (cfg.veto == VetoMode::End || along()) && budget()? && slides() {
             let candidate = class.candidate;
             return Ok(Some(Selection {
                 candidate,

@@ -21,7 +21,7 @@ mod topo_rrt;
 mod topo_vg;
 mod tree;
 
-pub use backend::{BackendConfig, ClassScore, Selection};
+pub use backend::{BackendConfig, CapstanVeto, ClassScore, Selection};
 pub use error::PlanError;
 pub use planner::{PlanOutcome, PlanRequest, PlanStats, Planner, StopClock, StopCondition};
 pub use query::{QueryReport, judge};

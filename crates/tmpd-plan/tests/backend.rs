@@ -96,3 +96,49 @@ fn an_empty_candidate_is_an_error_not_a_panic() {
     assert!(matches!(err, tmpd_plan::PlanError::EmptyCandidate { index: 1 }), "{err}");
     assert!(backend::select(&tether, &[], &BackendConfig::default()).unwrap().is_none(), "no candidates: none");
 }
+
+/// Three posts in a row; from the left to the right of them a path that weaves (over, under,
+/// over) is short but wraps them by a large total angle, one that goes over all three wraps
+/// little. Neither winds anything past ¾ turn.
+fn posts() -> (TetherState, Vec<Vec2>, Vec<Vec2>) {
+    let obstacles = [-0.4, 0.0, 0.4].map(|x| Obstacle::circle(Vec2::new(x, 0.0), 0.1)).to_vec();
+    let space = Arc::new(FreeSpace::new(&Scene::new(Bounds::square(1.0), obstacles)).unwrap());
+    let tether = TetherState::new(space, Vec2::new(-0.8, 0.0)).unwrap();
+    let p = |x: f64, y: f64| Vec2::new(x, y);
+    let weave = vec![p(-0.8, 0.0), p(-0.4, 0.16), p(-0.2, 0.0), p(0.0, -0.16), p(0.2, 0.0), p(0.4, 0.16), p(0.8, 0.0)];
+    let over = vec![p(-0.8, 0.0), p(-0.6, 0.3), p(0.6, 0.3), p(0.8, 0.0)];
+    (tether, weave, over)
+}
+
+#[test]
+fn the_capstan_veto_refuses_a_tether_that_holds_too_hard() {
+    let (tether, weave, over) = posts();
+    let ratio = |path: &[Vec2]| {
+        let mut t = tether.clone();
+        t.extend(&path[1..]).unwrap();
+        assert!(t.max_abs_winding() < 0.95, "tangle-free by winding");
+        t.capstan_ratio(0.3)
+    };
+    let (hard, soft) = (ratio(&weave), ratio(&over));
+    assert!(hard > soft * 1.2, "the weave holds harder: {hard} vs {soft}");
+    let winding_only = BackendConfig::default();
+    let capstan = BackendConfig {
+        capstan: Some(tmpd_plan::CapstanVeto { mu: 0.3, max_ratio: 0.5 * (hard + soft) }),
+        ..BackendConfig::default()
+    };
+    // Alone, the weave passes the winding veto but not the capstan veto (the fallback).
+    let alone = [weave.clone()];
+    assert!(backend::select(&tether, &alone, &winding_only).unwrap().unwrap().tangle_free);
+    let refused = backend::select(&tether, &alone, &capstan).unwrap().unwrap();
+    assert!(!refused.tangle_free && refused.candidate == 0);
+    // With both, the capstan veto takes the path over the top.
+    let both = [weave, over];
+    let chosen = backend::select(&tether, &both, &capstan).unwrap().unwrap();
+    assert!(chosen.tangle_free && chosen.candidate == 1, "{chosen:?}");
+    // Bad settings are typed errors naming the field.
+    let bad = BackendConfig { capstan: Some(tmpd_plan::CapstanVeto { mu: 0.3, max_ratio: 1.0 }), ..capstan };
+    match backend::select(&tether, &both, &bad) {
+        Err(tmpd_plan::PlanError::InvalidSetting { field, .. }) => assert_eq!(field, "backend.capstan.max_ratio"),
+        other => panic!("{other:?}"),
+    }
+}

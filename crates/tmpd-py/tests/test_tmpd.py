@@ -123,11 +123,18 @@ def test_a_tethered_plan_takes_the_longer_class_where_the_shortest_path_tangles(
 def test_every_planner_of_the_registry_plans_on_the_shipped_model():
     scene = tmpd.Scene.random(seed=1)
     names = tmpd.planners()
-    assert set(names) == {"topo-astar", "topo-rrt", "mpd", "tmpd", "rrt-connect", "topo-vg"}
+    paper = {"mpd-paper", "tmpd-paper"}
+    assert set(names) == {"topo-astar", "topo-rrt", "mpd", "tmpd", "rrt-connect", "topo-vg"} | paper
     start, goal = corners(scene)
     for name in names:
         p = tmpd.Planner(name)
-        r = p.plan(scene, start, goal, seed=2)
+        try:
+            r = p.plan(scene, start, goal, seed=2)
+        except tmpd.PlanningFailed as e:
+            # The paper's protocol draws one batch with no repair: it may honestly find no
+            # collision-free sample, which is a typed failure that says so.
+            assert name in paper and "collision-free" in str(e), (name, e)
+            continue
         assert np.allclose(r.path[0], start) and np.allclose(r.path[-1], goal), name
         assert isinstance(r.stats, dict) and r.taut_length > 0
         assert p.settings and p.name == name
