@@ -2,7 +2,7 @@
 //! test scene's signed distance and a GP (constant-velocity) smoothness cost.
 
 use serde::{Deserialize, Serialize};
-use tmpd_geom::{Scene, Shape, Vec2};
+use tmpd_geom::{ObstacleGrid, Scene, Shape, Vec2};
 
 /// Cost weights and parameters (MPD's defaults).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -43,33 +43,24 @@ impl Default for CostConfig {
     }
 }
 
-/// The obstacles near each part of the scene, for the collision hinge: the hinge is zero farther
-/// than `reach` (robot radius + margin) from an obstacle, so a point only needs the obstacles
-/// whose bounding box, grown by `reach`, holds it; a uniform grid lists them per cell (the sdf
-/// calls and box tests dominated the guided sampler's profile). Built once per batch.
-pub struct ObstacleGrid<'a> {
+/// The obstacles near a point, for the collision hinge: the hinge is zero farther than `reach`
+/// (robot radius + margin) from an obstacle, so a point only needs the obstacles whose bounding
+/// box, grown by `reach`, holds it — looked up in a [`ObstacleGrid`] cell, then tested exactly
+/// (the sdf calls and box tests dominated the guided sampler's profile). Built once per batch.
+pub struct NearObstacles<'a> {
     /// Each obstacle's grown box, in scene order.
     boxes: Vec<(Vec2, Vec2, &'a Shape)>,
-    /// The grid's corner and cells per unit length.
-    lo: Vec2,
-    inv_cell: Vec2,
-    /// Cells along x and y.
-    nx: usize,
-    ny: usize,
-    /// Cell `c`'s obstacles are `items[starts[c]..starts[c + 1]]`, in scene order.
-    starts: Vec<u32>,
-    items: Vec<u32>,
+    grid: ObstacleGrid,
 }
 
-/// Cells along each side of an [`ObstacleGrid`].
+/// Cells along the longer side of the grid.
 const GRID_CELLS: usize = 32;
 
-impl<'a> ObstacleGrid<'a> {
-    /// The grid of `scene`'s obstacles grown by `reach`, over the union of the bounds and the
-    /// grown boxes (a point outside it is near no obstacle).
+impl<'a> NearObstacles<'a> {
+    /// `scene`'s obstacles grown by `reach`.
     pub fn new(scene: &'a Scene, reach: f64) -> Self {
         let r = Vec2::new(reach, reach);
-        let boxes: Vec<(Vec2, Vec2, &Shape)> = scene
+        let boxes = scene
             .obstacles
             .iter()
             .map(|o| {
@@ -77,44 +68,12 @@ impl<'a> ObstacleGrid<'a> {
                 (lo - r, hi + r, &o.shape)
             })
             .collect();
-        let (mut lo, mut hi) = (scene.bounds.min, scene.bounds.max);
-        for (a, b, _) in &boxes {
-            lo = Vec2::new(lo.x.min(a.x), lo.y.min(a.y));
-            hi = Vec2::new(hi.x.max(b.x), hi.y.max(b.y));
-        }
-        // A point on the far edge of a box is in it: the grid reaches a hair beyond.
-        hi = hi + Vec2::new(1e-9 * (1.0 + hi.x.abs()), 1e-9 * (1.0 + hi.y.abs()));
-        let (nx, ny) = (GRID_CELLS, GRID_CELLS);
-        let size = Vec2::new((hi.x - lo.x).max(1e-12), (hi.y - lo.y).max(1e-12));
-        let inv_cell = Vec2::new(nx as f64 / size.x, ny as f64 / size.y);
-        let cell_of = |x: f64, n: usize, lo: f64, inv: f64| (((x - lo) * inv).floor().max(0.0) as usize).min(n - 1);
-        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
-        for (k, (a, b, _)) in boxes.iter().enumerate() {
-            let (x0, x1) = (cell_of(a.x, nx, lo.x, inv_cell.x), cell_of(b.x, nx, lo.x, inv_cell.x));
-            let (y0, y1) = (cell_of(a.y, ny, lo.y, inv_cell.y), cell_of(b.y, ny, lo.y, inv_cell.y));
-            for cy in y0..=y1 {
-                for cx in x0..=x1 {
-                    lists[cy * nx + cx].push(k as u32);
-                }
-            }
-        }
-        let mut starts = Vec::with_capacity(nx * ny + 1);
-        let mut items = Vec::new();
-        starts.push(0);
-        for l in &lists {
-            items.extend_from_slice(l);
-            starts.push(items.len() as u32);
-        }
-        Self { boxes, lo, inv_cell, nx, ny, starts, items }
+        Self { boxes, grid: ObstacleGrid::new(scene, reach, GRID_CELLS, 0.0) }
     }
 
     /// The obstacles whose grown box holds `p`, in scene order.
     fn near(&self, p: Vec2) -> impl Iterator<Item = &Shape> + '_ {
-        let (fx, fy) = ((p.x - self.lo.x) * self.inv_cell.x, (p.y - self.lo.y) * self.inv_cell.y);
-        let inside = fx >= 0.0 && fy >= 0.0 && fx < self.nx as f64 && fy < self.ny as f64;
-        let cell = if inside { (fy as usize).min(self.ny - 1) * self.nx + (fx as usize).min(self.nx - 1) } else { 0 };
-        let list = if inside { &self.items[self.starts[cell] as usize..self.starts[cell + 1] as usize] } else { &[] };
-        list.iter().filter_map(move |&k| {
+        self.grid.near(p).iter().filter_map(move |&k| {
             let (lo, hi, shape) = &self.boxes[k as usize];
             (p.x >= lo.x && p.y >= lo.y && p.x <= hi.x && p.y <= hi.y).then_some(*shape)
         })
@@ -135,13 +94,13 @@ pub fn collision_cost(
     traj: &[Vec2],
     grad: &mut [Vec2],
 ) -> f64 {
-    let grid = ObstacleGrid::new(scene, robot_radius + margin);
-    collision_cost_on(&grid, scene, robot_radius, margin, interpolation, traj, grad)
+    let near = NearObstacles::new(scene, robot_radius + margin);
+    collision_cost_on(&near, scene, robot_radius, margin, interpolation, traj, grad)
 }
 
-/// [`collision_cost`] on a prepared [`ObstacleGrid`] (grown by `robot_radius + margin`).
+/// [`collision_cost`] on prepared [`NearObstacles`] (grown by `robot_radius + margin`).
 fn collision_cost_on(
-    grid: &ObstacleGrid,
+    near: &NearObstacles,
     scene: &Scene,
     robot_radius: f64,
     margin: f64,
@@ -152,7 +111,7 @@ fn collision_cost_on(
     let mut j = 0.0;
     let mut hinge = |p: Vec2| {
         let mut g = None;
-        for shape in grid.near(p) {
+        for shape in near.near(p) {
             let (d, n) = shape.sdf_grad(p, robot_radius);
             if d < margin {
                 j += margin - d;
@@ -209,18 +168,18 @@ pub fn smoothness_cost(dt: f64, sigma_gp: f64, traj: &[Vec2], grad: &mut [Vec2])
 }
 
 /// The guidance costs of one scene and robot radius, prepared once for a batch: its
-/// [`ObstacleGrid`] and scratch space, so that a gradient allocates nothing.
+/// [`NearObstacles`], so that a gradient allocates nothing (with the caller's scratch space).
 pub struct Guidance<'a> {
     scene: &'a Scene,
     robot_radius: f64,
     cfg: &'a CostConfig,
-    grid: ObstacleGrid<'a>,
+    near: NearObstacles<'a>,
 }
 
 impl<'a> Guidance<'a> {
     /// The costs of `scene` for a robot of `robot_radius`.
     pub fn new(scene: &'a Scene, robot_radius: f64, cfg: &'a CostConfig) -> Self {
-        Self { scene, robot_radius, cfg, grid: ObstacleGrid::new(scene, robot_radius + cfg.collision_margin) }
+        Self { scene, robot_radius, cfg, near: NearObstacles::new(scene, robot_radius + cfg.collision_margin) }
     }
 
     /// The weighted guidance gradient of one trajectory into `out`: endpoints zeroed (they are
@@ -234,7 +193,7 @@ impl<'a> Guidance<'a> {
         gs.clear();
         gs.resize(n, Vec2::default());
         let jc = collision_cost_on(
-            &self.grid,
+            &self.near,
             self.scene,
             self.robot_radius,
             cfg.collision_margin,
@@ -358,7 +317,7 @@ mod tests {
         }
         let s = Scene { obstacles, ..scene() };
         let (r, margin) = (0.05, 0.01);
-        let grid = ObstacleGrid::new(&s, r + margin);
+        let grid = NearObstacles::new(&s, r + margin);
         for i in 0..4000 {
             let p = Vec2::new(
                 -1.5 + 3.0 * ((i * 37) % 4000) as f64 / 4000.0,

@@ -245,10 +245,10 @@ pub fn sample(
                 return Err(DiffusionError::NonFinitePrediction { step: t });
             }
         }
-        let mut mu: Vec<f64> = match to {
-            Some(s) => {
+        let skip = to.map(|s| schedule.skip_coefficients(t, s, cfg.eta));
+        let mut mu: Vec<f64> = match skip {
+            Some((a, bt, _)) => {
                 let (c1, c2) = schedule.x0_coefficients(t);
-                let (a, bt, _) = schedule.skip_coefficients(t, s, cfg.eta);
                 x.iter().zip(&eps).map(|(&xt, &e)| a * (c1 * xt - c2 * e as f64).clamp(-1.0, 1.0) + bt * xt).collect()
             }
             None if network => {
@@ -275,10 +275,7 @@ pub fn sample(
                 },
             );
         }
-        let sigma = match to {
-            Some(s) => schedule.skip_coefficients(t, s, cfg.eta).2.sqrt(),
-            None => 0.0,
-        };
+        let sigma = skip.map_or(0.0, |(_, _, var)| var.sqrt());
         x = mu;
         if sigma > 0.0 {
             for v in &mut x {

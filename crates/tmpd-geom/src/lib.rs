@@ -8,10 +8,13 @@
 //! - The paper's base maps ([`base_map`]), its random benchmark scenes ([`random_scene`]) and
 //!   lifelong trials ([`sample_trial`]) and collision-free random walks ([`random_walk`]), all
 //!   deterministic for a seed.
+//! - [`ObstacleGrid`]: the obstacles within a reach of a point, by uniform grid cell (the
+//!   guidance's collision hinge and the cable's contacts).
 
 mod components;
 mod error;
 mod generate;
+mod grid;
 mod json;
 mod maps;
 pub mod query;
@@ -23,6 +26,7 @@ mod walk;
 pub use components::{ComponentId, Components, Lattice};
 pub use error::GeomError;
 pub use generate::{SceneGenConfig, random_scene};
+pub use grid::ObstacleGrid;
 pub use maps::{BASE_MAPS, base_map};
 pub use scene::{Bounds, Obstacle, Scene, Shape, path_from_json_str, path_to_json_string};
 pub use trial::{Trial, TrialConfig, sample_trial};

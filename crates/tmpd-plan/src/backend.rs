@@ -116,7 +116,7 @@ pub fn select(
                 expected: "a finite number ≥ 0",
             });
         }
-        if !(c.max_ratio > 1.0) {
+        if c.max_ratio.is_nan() || c.max_ratio <= 1.0 {
             let (field, value) = ("backend.capstan.max_ratio", c.max_ratio);
             return Err(PlanError::InvalidSetting { field, value, expected: "a number > 1" });
         }

@@ -12,14 +12,14 @@
 //! substep at least (about) `radius` from every obstacle, no segment can jump across an obstacle:
 //! the cable's homotopy class changes only continuously, as a real cable's does.
 
-use crate::contact::{ObstacleGrid, closest_on_segment};
+use crate::contact::{NearObstacles, closest_on_segment};
 use crate::{CableConfig, TetherError};
 use tmpd_geom::{Bounds, Scene, Vec2};
 
 /// The simulated cable.
 pub struct Cable {
     cfg: CableConfig,
-    grid: ObstacleGrid,
+    grid: NearObstacles,
     bounds: Bounds,
     x: Vec<Vec2>,
     v: Vec<Vec2>,
@@ -55,7 +55,7 @@ impl Cable {
         let max_segment = 2.0 * cfg.max_length / (n - 1) as f64;
         let x = vec![anchor; n];
         Ok(Self {
-            grid: ObstacleGrid::new(scene, max_segment, cfg.radius + cfg.max_move),
+            grid: NearObstacles::new(scene, max_segment, cfg.radius + cfg.max_move),
             bounds: scene.bounds,
             v: vec![Vec2::default(); n],
             prev: x.clone(),

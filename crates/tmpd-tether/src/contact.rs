@@ -1,52 +1,31 @@
-//! Cable–obstacle contacts: a uniform grid of nearby obstacles and the closest point of a segment.
+//! Cable–obstacle contacts: the obstacles near a segment and the closest point of a segment.
 
 use tmpd_geom::query::closest_param;
-use tmpd_geom::{Scene, Shape, Vec2};
+use tmpd_geom::{ObstacleGrid, Scene, Shape, Vec2};
 
-/// The obstacles near each cell of a uniform grid over the scene: a segment no longer than
-/// `max_segment` whose midpoint lies in a cell can only come within `contact` of the obstacles
-/// listed there. Longer segments (a cable pulled hard) are checked against every obstacle.
-pub(crate) struct ObstacleGrid {
+/// The obstacles near a cable segment: a segment no longer than `max_segment` whose midpoint
+/// lies in a grid cell can only come within `contact` of the obstacles listed there (the grid's
+/// reach is half the segment plus `contact`). Longer segments (a cable pulled hard) are checked
+/// against every obstacle.
+pub(crate) struct NearObstacles {
     shapes: Vec<Shape>,
     /// Every obstacle index (for long segments).
     all: Vec<u32>,
     max_segment: f64,
-    min: Vec2,
-    cell: f64,
-    nx: usize,
-    ny: usize,
-    /// CSR: obstacles of cell `c` are `items[starts[c]..starts[c + 1]]`.
-    starts: Vec<u32>,
-    items: Vec<u32>,
+    grid: ObstacleGrid,
 }
 
-impl ObstacleGrid {
+impl NearObstacles {
     /// `contact`: the distance within which obstacles matter.
     pub(crate) fn new(scene: &Scene, max_segment: f64, contact: f64) -> Self {
         let reach = 0.5 * max_segment + contact;
-        let size = scene.bounds.size();
-        let cell = (size.x.max(size.y) / 64.0).max(reach);
-        let nx = ((size.x / cell).ceil() as usize).max(1);
-        let ny = ((size.y / cell).ceil() as usize).max(1);
-        let min = scene.bounds.min;
         let shapes: Vec<Shape> = scene.obstacles.iter().map(|o| o.shape).collect();
-        let mut starts = Vec::with_capacity(nx * ny + 1);
-        let mut items = Vec::new();
-        for cy in 0..ny {
-            for cx in 0..nx {
-                starts.push(items.len() as u32);
-                let lo = min + Vec2::new(cx as f64 * cell, cy as f64 * cell);
-                let hi = lo + Vec2::new(cell, cell);
-                for (k, s) in shapes.iter().enumerate() {
-                    let (a, b) = s.aabb();
-                    if a.x - reach <= hi.x && b.x + reach >= lo.x && a.y - reach <= hi.y && b.y + reach >= lo.y {
-                        items.push(k as u32);
-                    }
-                }
-            }
+        Self {
+            all: (0..shapes.len() as u32).collect(),
+            shapes,
+            max_segment,
+            grid: ObstacleGrid::new(scene, reach, 64, reach),
         }
-        starts.push(items.len() as u32);
-        Self { all: (0..shapes.len() as u32).collect(), shapes, max_segment, min, cell, nx, ny, starts, items }
     }
 
     /// The obstacles that may come within `contact` of the segment `a`–`b`.
@@ -54,12 +33,7 @@ impl ObstacleGrid {
         let ids: &[u32] = if (b - a).norm2() > self.max_segment * self.max_segment {
             &self.all
         } else {
-            let p = a.lerp(b, 0.5);
-            // `as usize` truncates and saturates (negative → 0), which is `floor` on the scene.
-            let cx = (((p.x - self.min.x) / self.cell) as usize).min(self.nx - 1);
-            let cy = (((p.y - self.min.y) / self.cell) as usize).min(self.ny - 1);
-            let c = cy * self.nx + cx;
-            &self.items[self.starts[c] as usize..self.starts[c + 1] as usize]
+            self.grid.near(a.lerp(b, 0.5))
         };
         ids.iter().map(|&k| &self.shapes[k as usize])
     }
