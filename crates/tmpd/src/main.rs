@@ -22,7 +22,7 @@ enum Command {
     Demo(commands::demo::Args),
     /// Generate the expert dataset (RRTConnect → B-spline → GPMP).
     Data(commands::data::Args),
-    /// Plan a path with a planner (RRTConnect, Topo-RRT, Topo-A*, MPD, TMPD).
+    /// Plan a path with a planner (RRTConnect, Topo-RRT, Topo-A*, Topo-VG, MPD, TMPD).
     Plan(commands::plan::Args),
     /// Print (or write) a random benchmark scene as JSON.
     Scene(commands::scene::Args),

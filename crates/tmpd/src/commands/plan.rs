@@ -64,7 +64,8 @@ pub fn parse_point(s: &str) -> Result<Vec2, String> {
 /// Arguments of `tmpd plan`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Which planner: rrt-connect, topo-rrt, topo-astar, mpd or tmpd.
+    /// Which planner: rrt-connect, topo-rrt, topo-astar, topo-vg, mpd, tmpd, or mpd-paper /
+    /// tmpd-paper (the paper's protocol: one batch, no repair, no retries).
     #[arg(long)]
     planner: PlannerKind,
     /// Scene JSON file.
