@@ -33,7 +33,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let req = PlanRequest { scene: &scene, robot_radius: 0.05, start, goal, tether: Some(&tether) };
         req.validate()?;
         let out = planner.plan(&req, &StopCondition::time(30.0), &mut ChaCha8Rng::seed_from_u64(0))?;
-        let report = judge(planner.name(), &tether, out, DEFAULT_THRESHOLD, None)?;
+        let report = judge(planner.name(), &tether, out, DEFAULT_THRESHOLD, None, None)?;
         std::hint::black_box(report);
         times.push(t0.elapsed().as_secs_f64());
     }

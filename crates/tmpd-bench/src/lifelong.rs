@@ -13,7 +13,7 @@ use tmpd_geom::{
 };
 use tmpd_plan::{PlanRequest, PlanStats, Planner, StopCondition, TopoVg, TopoVgConfig};
 use tmpd_topo::{
-    Barrier, DEFAULT_THRESHOLD, FreeSpace, TetherState, Veto, max_abs_winding_along, within_tether_length,
+    Barrier, CapstanVeto, DEFAULT_THRESHOLD, FreeSpace, TetherState, Veto, max_abs_winding_along, within_tether_length,
 };
 
 /// How trials are made and judged; the defaults are the paper's.
@@ -42,6 +42,9 @@ pub struct LifelongConfig {
     /// single` draws stream 1, so that Table I's queries come from other scenes than Table II's
     /// first steps.
     pub scenes: u64,
+    /// The friction coefficient and tension ratio at which `results.json` reports the final
+    /// tether's capstan ratio (issue 20; `tmpd bench --mu`, `--max-tension-ratio`): μ = 0.3, K = 5.
+    pub capstan: CapstanVeto,
 }
 
 impl Default for LifelongConfig {
@@ -56,6 +59,7 @@ impl Default for LifelongConfig {
             smoothness_points: 64,
             tether_length: None,
             scenes: 0,
+            capstan: CapstanVeto::default(),
         }
     }
 }

@@ -1,16 +1,11 @@
 //! Metrics over trial records (paper Sec. V-A, "Evaluation Metrics") and the tables.
 
-use crate::lifelong::{TrialRecord, points, replay_steps};
+use crate::lifelong::{LifelongConfig, TrialRecord, points, replay_steps};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use tmpd_diffusion::PlannerKind;
 use tmpd_geom::{Scene, polyline_length, resample_polyline, smoothness};
-
-/// The friction coefficient and the tension ratio at which `results.json` reports the final
-/// tether's capstan ratio (issue 20: μ = 0.3, K = 5).
-pub const CAPSTAN_MU: f64 = 0.3;
-/// See [`CAPSTAN_MU`].
-pub const CAPSTAN_MAX_RATIO: f64 = 5.0;
+use tmpd_topo::CapstanVeto;
 
 /// Mean and standard deviation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -104,9 +99,9 @@ pub struct PlannerSummary {
 /// pulls `e^{μθ}` times the anchor's tension to slide it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct CapstanSummary {
-    /// Friction coefficient ([`CAPSTAN_MU`]).
+    /// Friction coefficient (`LifelongConfig::capstan`, `tmpd bench --mu`).
     pub mu: f64,
-    /// The tension ratio a tether must stay under ([`CAPSTAN_MAX_RATIO`]).
+    /// The tension ratio a tether must stay under (`--max-tension-ratio`).
     pub max_ratio: f64,
     /// `e^{μθ}` of the final taut tether, over the reached trials.
     pub ratio: MeanMedianP90,
@@ -129,14 +124,14 @@ fn final_wrap(rec: &TrialRecord) -> Option<f64> {
 }
 
 /// [`CapstanSummary`] over `records`, `None` where none reached.
-fn capstan(records: &[&TrialRecord]) -> Option<CapstanSummary> {
+fn capstan(records: &[&TrialRecord], at: CapstanVeto) -> Option<CapstanSummary> {
     let ratios: Vec<f64> =
-        records.iter().filter(|r| r.reach).filter_map(|r| final_wrap(r)).map(|w| (CAPSTAN_MU * w).exp()).collect();
+        records.iter().filter(|r| r.reach).filter_map(|r| final_wrap(r)).map(|w| (at.mu * w).exp()).collect();
     Some(CapstanSummary {
-        mu: CAPSTAN_MU,
-        max_ratio: CAPSTAN_MAX_RATIO,
+        mu: at.mu,
+        max_ratio: at.max_ratio,
         ratio: mean_median_p90(&ratios)?,
-        under: ratios.iter().filter(|&&r| r < CAPSTAN_MAX_RATIO).count() as f64 / records.len().max(1) as f64,
+        under: ratios.iter().filter(|&&r| r < at.max_ratio).count() as f64 / records.len().max(1) as f64,
     })
 }
 
@@ -222,8 +217,9 @@ fn mean_median_p90(xs: &[f64]) -> Option<MeanMedianP90> {
     Some(MeanMedianP90 { mean: s.iter().sum::<f64>() / s.len() as f64, median: with_median(&s).median, p90: rank(0.9) })
 }
 
-/// Summarises one planner's records.
-pub fn summarize(records: &[&TrialRecord], smoothness_points: usize) -> PlannerSummary {
+/// Summarises one planner's records, judged by `cfg` (its smoothness points and capstan setting).
+pub fn summarize(records: &[&TrialRecord], cfg: &LifelongConfig) -> PlannerSummary {
+    let smoothness_points = cfg.smoothness_points;
     let n = records.len();
     let frac = |k: usize| if n == 0 { 0.0 } else { k as f64 / n as f64 };
     let times: Vec<f64> = records.iter().flat_map(|r| r.steps.iter().map(|s| s.time_s)).collect();
@@ -261,17 +257,17 @@ pub fn summarize(records: &[&TrialRecord], smoothness_points: usize) -> PlannerS
             .then(|| frac(records.iter().filter(|r| r.within_tether_length == Some(true)).count())),
         chose_topo_vg: (!chose.is_empty()).then(|| chose.iter().filter(|&&c| c).count() as f64 / chose.len() as f64),
         sampling: sampling(records),
-        capstan: capstan(records),
+        capstan: capstan(records, cfg.capstan),
     }
 }
 
 /// Summaries of every planner in `records`, keyed by name.
-pub fn summarize_all(records: &[TrialRecord], smoothness_points: usize) -> BTreeMap<&'static str, PlannerSummary> {
+pub fn summarize_all(records: &[TrialRecord], cfg: &LifelongConfig) -> BTreeMap<&'static str, PlannerSummary> {
     PlannerKind::ALL
         .iter()
         .filter_map(|&k| {
             let mine: Vec<&TrialRecord> = records.iter().filter(|r| r.planner == k).collect();
-            (!mine.is_empty()).then(|| (k.name(), summarize(&mine, smoothness_points)))
+            (!mine.is_empty()).then(|| (k.name(), summarize(&mine, cfg)))
         })
         .collect()
 }

@@ -9,7 +9,7 @@ use serde_json::json;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 use tmpd_diffusion::PlannerKind;
-use tmpd_diffusion::{Candidates, DiffusionModel, Prior, SamplerConfig};
+use tmpd_diffusion::{Candidates, DiffusionModel, Prior, SamplerConfig, VetoKind};
 use tmpd_io::{Journal, write_text_atomic};
 use tmpd_plan::Planner;
 use tmpd_topo::VetoMode;
@@ -34,6 +34,9 @@ pub struct RunSpec {
     /// When the tethered planners check the veto (default: at the end, the paper's); both rates
     /// are reported either way.
     pub veto: VetoMode,
+    /// Which vetoes the tethered planners apply (issue 20; default: the paper's winding veto);
+    /// the capstan veto's μ and K are `cfg.capstan`, at which results are reported too.
+    pub vetoes: VetoKind,
     /// TMPD's candidate source (default: the paper's, diffusion only).
     pub candidates: Candidates,
     /// Runs only the trials whose index ≡ `index` (mod `count`) (`tmpd bench --shard I/N`);
@@ -87,6 +90,7 @@ impl RunSpec {
             _ => serde_json::Value::Null,
         };
         k.add_veto_mode(&mut overrides, self.veto);
+        k.add_veto_kind(&mut overrides, self.vetoes, self.cfg.capstan);
         if self.cfg.tether_length.is_some() {
             k.add_tether_length(&mut overrides, self.cfg.tether_length);
         }
@@ -198,17 +202,17 @@ pub fn run(spec: &RunSpec, dir: &Path, progress: &(dyn Fn(usize, usize) + Sync))
 
 /// `results.json` and `table.md` from the records.
 pub fn write_results(spec: &RunSpec, dir: &Path, records: &[TrialRecord]) -> Result<()> {
-    write_results_of(&spec.config_json(), spec.cfg.smoothness_points, dir, records)
+    write_results_of(&spec.config_json(), &spec.cfg, dir, records)
 }
 
 /// `results.json` and `table.md` of a run whose `config.json` is `config`.
 fn write_results_of(
     config: &serde_json::Value,
-    smoothness_points: usize,
+    cfg: &LifelongConfig,
     dir: &Path,
     records: &[TrialRecord],
 ) -> Result<()> {
-    let summaries = summarize_all(records, smoothness_points);
+    let summaries = summarize_all(records, cfg);
     let results = json!({
         "config": config,
         "planners": summaries,
@@ -314,7 +318,8 @@ pub fn merge(out: &Path, dirs: &[std::path::PathBuf]) -> Result<Vec<TrialRecord>
         lines.push('\n');
     }
     write_text_atomic(&out.join("trials.jsonl"), &lines)?;
-    let smoothness = config["lifelong"]["smoothness_points"].as_u64().unwrap_or(64) as usize;
-    write_results_of(&config, smoothness, out, &records)?;
+    let cfg: LifelongConfig = serde_json::from_value(config["lifelong"].clone())
+        .map_err(|source| BenchError::Json { path: dirs[0].join("config.json"), source })?;
+    write_results_of(&config, &cfg, out, &records)?;
     Ok(records)
 }

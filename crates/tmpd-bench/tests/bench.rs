@@ -65,14 +65,14 @@ fn metrics_follow_their_definitions() {
     let a = record(0, vec![step(straight.clone(), 1.0, true, true), step(corner, 3.0, true, true)], true, true, 2.0);
     let b = record(1, vec![step(straight, 2.0, true, false)], true, false, 4.0);
     let c = record(2, vec![step(vec![], 10.0, false, true)], false, false, 0.0);
-    let m = summarize(&[&a, &b, &c], 64);
+    let m = summarize(&[&a, &b, &c], &LifelongConfig::default());
     assert_eq!(m.trials, 3);
     assert!((m.reach - 2.0 / 3.0).abs() < 1e-12);
     assert!((m.tangle_free - 1.0 / 3.0).abs() < 1e-12);
     assert!((m.tangle_free_along - 1.0 / 3.0).abs() < 1e-12);
     // A trial that tangled only in the middle of a step counts at the end, not along.
     let mid = TrialRecord { tangle_free_along: false, ..a.clone() };
-    let m_mid = summarize(&[&mid, &b, &c], 64);
+    let m_mid = summarize(&[&mid, &b, &c], &LifelongConfig::default());
     assert_eq!((m_mid.tangle_free, m_mid.tangle_free_along), (m.tangle_free, 0.0));
     assert!((m.time_s.mean - 4.0).abs() < 1e-12 && (m.time_s.median - 2.5).abs() < 1e-12, "{:?}", m.time_s);
     assert!((m.topo_energy.mean - 3.0).abs() < 1e-12 && (m.topo_energy.std - 1.0).abs() < 1e-12);
@@ -101,6 +101,7 @@ fn spec(trials: usize) -> RunSpec {
         settings: Vec::new(),
         jobs: Some(2),
         veto: tmpd_topo::VetoMode::End,
+        vetoes: Default::default(),
         candidates: tmpd_diffusion::Candidates::Diffusion,
         shard: None,
     }
@@ -228,7 +229,7 @@ fn the_sampling_summary_counts_what_the_steps_drew() {
     let mut classical = step(path, 0.1, true, true);
     classical.stats = Some(PlanStats::search(0.1, 10, 5));
     let a = record(0, vec![s1, s2, s3, classical], true, true, 1.0);
-    let m = summarize(&[&a], 64).sampling.unwrap();
+    let m = summarize(&[&a], &LifelongConfig::default()).sampling.unwrap();
     assert_eq!(m.steps, 3, "steps that count batches only");
     assert!((m.retried - 2.0 / 3.0).abs() < 1e-12 && (m.retraced - 2.0 / 3.0).abs() < 1e-12);
     assert_eq!((m.batches_median, m.batches_p90, m.batches_max), (3.0, 9.0, 9));
@@ -238,10 +239,10 @@ fn the_sampling_summary_counts_what_the_steps_drew() {
     let mut once = step(vec![[0.0, 0.0], [1.0, 0.0]], 1.0, true, true);
     once.stats = Some(drew(1, 0, 70, 20));
     let c = record(2, vec![once], true, true, 1.0);
-    assert_eq!(summarize(&[&a, &c], 64).sampling.unwrap().trials_without_retry, 0.5);
+    assert_eq!(summarize(&[&a, &c], &LifelongConfig::default()).sampling.unwrap().trials_without_retry, 0.5);
     // A planner that draws no batches has no sampling summary.
     let b = record(1, vec![step(vec![[0.0, 0.0], [1.0, 0.0]], 0.1, true, true)], true, true, 1.0);
-    assert!(summarize(&[&b], 64).sampling.is_none());
+    assert!(summarize(&[&b], &LifelongConfig::default()).sampling.is_none());
 }
 
 #[test]
@@ -260,11 +261,16 @@ fn the_capstan_summary_is_e_to_the_mu_theta_of_the_final_tether() {
     straight.scene = wrapped.scene.clone();
     straight.anchor = [-0.6, -0.5];
     let unreached = record(2, vec![step(vec![], 1.0, false, true)], false, false, 0.0);
-    let c = summarize(&[&wrapped, &straight, &unreached], 64).capstan.unwrap();
+    let c = summarize(&[&wrapped, &straight, &unreached], &LifelongConfig::default()).capstan.unwrap();
     let theta = std::f64::consts::PI - 2.0 * (0.2f64 / 0.6).acos();
-    let expected = (tmpd_bench::report::CAPSTAN_MU * theta).exp();
+    let expected = (0.3 * theta).exp();
     // Over the two reached trials: 1 (no contact) and e^{μθ}.
     assert!((c.ratio.mean - 0.5 * (1.0 + expected)).abs() < 1e-3, "{c:?} vs {expected}");
     assert!((c.ratio.p90 - expected).abs() < 1e-3, "{c:?}");
     assert!((c.under - 2.0 / 3.0).abs() < 1e-12, "both reached trials are under K = 5, of three");
+    // At μ = 1 and K = 1.5 (`tmpd bench --mu 1 --max-tension-ratio 1.5`) the wrapped one is over.
+    let cfg = LifelongConfig { capstan: tmpd_topo::CapstanVeto { mu: 1.0, max_ratio: 1.5 }, ..Default::default() };
+    let c = summarize(&[&wrapped, &straight, &unreached], &cfg).capstan.unwrap();
+    assert!((c.ratio.p90 - theta.exp()).abs() < 1e-3 && theta.exp() > 1.5, "{c:?}");
+    assert!((c.mu, c.max_ratio) == (1.0, 1.5) && (c.under - 1.0 / 3.0).abs() < 1e-12, "{c:?}");
 }

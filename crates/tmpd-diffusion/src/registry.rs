@@ -14,7 +14,7 @@ use std::sync::Arc;
 use tmpd_plan::{
     Planner, RrtConnect, RrtConnectConfig, TopoAstar, TopoAstarConfig, TopoRrt, TopoRrtConfig, TopoVg, TopoVgConfig,
 };
-use tmpd_topo::VetoMode;
+use tmpd_topo::{CapstanVeto, VetoMode};
 
 /// A planner of the registry.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
@@ -52,6 +52,20 @@ impl std::str::FromStr for PlannerKind {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         Self::ALL.into_iter().find(|k| k.name() == s).ok_or_else(|| DiffusionError::UnknownPlanner { name: s.into() })
     }
+}
+
+/// Which vetoes the tethered planners apply (issue 20; `--veto winding|capstan|both`): the
+/// paper's winding veto `max |W| < W_th`, the capstan (snag) veto `e^{μθ} < K`, or both.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VetoKind {
+    /// The paper's winding veto alone.
+    #[default]
+    Winding,
+    /// The capstan veto alone (the winding threshold lifted to `f64::MAX`).
+    Capstan,
+    /// Both.
+    Both,
 }
 
 /// Recursively merges `patch` into `base` (objects field by field, anything else replaced). An
@@ -198,6 +212,29 @@ impl PlannerKind {
         self.add_tether_setting(overrides, "tether_length", serde_json::json!(limit));
     }
 
+    /// Adds to `overrides` the vetoes `kind` (issue 20), the capstan veto at `capstan`, for the
+    /// planners that keep a tether; nothing for MPD and RRTConnect. `Capstan` alone lifts the
+    /// winding threshold to `f64::MAX` (JSON has no ∞); `Winding` leaves the settings as they are.
+    pub fn add_veto_kind(self, overrides: &mut Value, kind: VetoKind, capstan: CapstanVeto) {
+        if kind != VetoKind::Winding {
+            self.add_tether_setting(overrides, "capstan", serde_json::json!(capstan));
+        }
+        if kind == VetoKind::Capstan {
+            self.add_tether_setting(overrides, "threshold", serde_json::json!(f64::MAX));
+        }
+    }
+
+    /// A tethered planner's `field` in its `settings` (TMPD: in its back-end); `None` where it
+    /// is absent or null, and for the planners without a tether model.
+    pub fn tether_setting<'a>(self, settings: &'a Value, field: &str) -> Option<&'a Value> {
+        let v = match self {
+            PlannerKind::TopoAstar | PlannerKind::TopoRrt | PlannerKind::TopoVg => settings.get(field),
+            PlannerKind::Tmpd | PlannerKind::TmpdPaper => settings.get("backend")?.get(field),
+            PlannerKind::Mpd | PlannerKind::MpdPaper | PlannerKind::RrtConnect => None,
+        };
+        v.filter(|v| !v.is_null())
+    }
+
     /// Sets a tethered planner's `field` where its config keeps it (TMPD: in its back-end).
     /// Overrides that are not an object are left for [`PlannerKind::build`] to refuse.
     fn add_tether_setting(self, overrides: &mut Value, field: &str, value: Value) {
@@ -334,6 +371,28 @@ mod tests {
         let mut v = Value::Null;
         PlannerKind::Mpd.add_veto_mode(&mut v, VetoMode::Along);
         assert!(v.is_null());
+    }
+
+    #[test]
+    fn the_capstan_veto_reaches_every_tethered_planner() {
+        let prior: Arc<dyn Prior> = Arc::new(crate::ScriptedPrior::straight(16));
+        let at = CapstanVeto { mu: 0.5, max_ratio: 3.0 };
+        for k in PlannerKind::ALL.into_iter().filter(|k| k.is_tether_aware()) {
+            let get = |kind: VetoKind| {
+                let mut v = Value::Null;
+                k.add_veto_kind(&mut v, kind, at);
+                let s = k.build(Some(prior.clone()), &v).map(|p| p.settings()).unwrap_or_default();
+                if k.is_tmpd() { s["backend"].clone() } else { s }
+            };
+            let (w, c, b) = (get(VetoKind::Winding), get(VetoKind::Capstan), get(VetoKind::Both));
+            assert!(w["capstan"].is_null() && w["threshold"] == 0.95, "{k}: the paper's by default: {w}");
+            assert_eq!(c["capstan"], serde_json::json!({"mu": 0.5, "max_ratio": 3.0}), "{k}");
+            assert_eq!(c["threshold"], f64::MAX, "{k}: capstan alone lifts the winding veto");
+            assert!(b["capstan"] == c["capstan"] && b["threshold"] == 0.95, "{k}: both");
+        }
+        let mut v = Value::Null;
+        PlannerKind::Mpd.add_veto_kind(&mut v, VetoKind::Both, at);
+        assert!(v.is_null(), "MPD has no tether model");
     }
 
     #[test]

@@ -13,8 +13,8 @@ use crate::PlanError;
 use serde::{Deserialize, Serialize};
 use tmpd_geom::{Vec2, polyline_length};
 use tmpd_topo::{
-    Barrier, ClassKey, DEFAULT_THRESHOLD, HomotopyKey, TetherState, Veto, VetoMode, same_winding_class, winding_vector,
-    within_tether_length,
+    Barrier, CapstanVeto, ClassKey, DEFAULT_THRESHOLD, HomotopyKey, TetherState, Veto, VetoMode, same_winding_class,
+    slides, winding_vector, within_tether_length,
 };
 
 /// Back-end settings; the defaults are the paper's, except the class key: exact by default (ours),
@@ -35,20 +35,9 @@ pub struct BackendConfig {
     /// Tether length budget (`None`: none, the paper's): a candidate passes only if the taut
     /// tether of history ∪ every prefix of it stays within it.
     pub tether_length: Option<f64>,
-    /// The capstan (snag) veto, besides the winding veto (`None`: none, the paper's).
+    /// The capstan (snag) veto, besides the winding veto (`None`: none, the paper's): on the
+    /// final taut tether, and under `along` at every vertex of the candidate too.
     pub capstan: Option<CapstanVeto>,
-}
-
-/// The capstan veto (issue 20): a candidate passes only if the taut tether of history ∪ it holds
-/// `e^{μθ} < max_ratio` (`TetherState::capstan_ratio`): by the capstan equation, the robot pulls
-/// at most `max_ratio` times the anchor's tension to slide it.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct CapstanVeto {
-    /// Coulomb friction coefficient at the contacts.
-    pub mu: f64,
-    /// The largest tension ratio allowed (> 1).
-    pub max_ratio: f64,
 }
 
 impl Default for BackendConfig {
@@ -108,19 +97,7 @@ pub fn select(
     if let Some(limit) = cfg.tether_length {
         crate::planner::check_positive("backend.tether_length", limit, true)?;
     }
-    if let Some(c) = cfg.capstan {
-        if !(c.mu.is_finite() && c.mu >= 0.0) {
-            return Err(PlanError::InvalidSetting {
-                field: "backend.capstan.mu",
-                value: c.mu,
-                expected: "a finite number ≥ 0",
-            });
-        }
-        if c.max_ratio.is_nan() || c.max_ratio <= 1.0 {
-            let (field, value) = ("backend.capstan.max_ratio", c.max_ratio);
-            return Err(PlanError::InvalidSetting { field, value, expected: "a number > 1" });
-        }
-    }
+    crate::planner::check_capstan(["backend.capstan.mu", "backend.capstan.max_ratio"], cfg.capstan)?;
     if !cfg.length_weight.is_finite() {
         let (field, value) = ("backend.length_weight", cfg.length_weight);
         return Err(PlanError::InvalidSetting { field, value, expected: "a finite number" });
@@ -183,8 +160,19 @@ pub fn select(
             Ok(cfg.tether_length.is_none()
                 || within_tether_length(cfg.tether_length, tether.max_taut_length_along(cand)?))
         };
-        let slides = || cfg.capstan.is_none_or(|c| next.capstan_ratio(c.mu) < c.max_ratio);
-        if veto.allows(next.winding()) && (cfg.veto == VetoMode::End || along()) && budget()? && slides() {
+        // Under `along`, the capstan veto holds at every vertex of the candidate too.
+        let slides_along = || -> Result<bool, PlanError> {
+            if cfg.capstan.is_none() || cfg.veto == VetoMode::End {
+                return Ok(true);
+            }
+            crate::planner::slides_along(tether.search_copy(), cfg.capstan, cand)
+        };
+        if veto.allows(next.winding())
+            && (cfg.veto == VetoMode::End || along())
+            && budget()?
+            && slides(cfg.capstan, &next)
+            && slides_along()?
+        {
             let candidate = class.candidate;
             return Ok(Some(Selection {
                 candidate,

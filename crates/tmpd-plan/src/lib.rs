@@ -21,12 +21,13 @@ mod topo_rrt;
 mod topo_vg;
 mod tree;
 
-pub use backend::{BackendConfig, CapstanVeto, ClassScore, Selection};
+pub use backend::{BackendConfig, ClassScore, Selection};
 pub use error::PlanError;
 pub use planner::{PlanOutcome, PlanRequest, PlanStats, Planner, StopClock, StopCondition};
 pub use query::{QueryReport, judge};
 pub use rrt_connect::{RrtConnect, RrtConnectConfig};
 pub use tangent_graph::TangentGraph;
+pub use tmpd_topo::CapstanVeto;
 pub use topo_astar::{TopoAstar, TopoAstarConfig};
 pub use topo_rrt::{TopoRrt, TopoRrtConfig};
 pub use topo_vg::{TopoVg, TopoVgConfig};

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tmpd_geom::{Scene, Vec2};
-use tmpd_topo::{ClassKey, FreeSpace, TetherState, within_tether_length};
+use tmpd_topo::{CapstanVeto, ClassKey, FreeSpace, TetherState, slides, within_tether_length};
 
 /// One planning query.
 #[derive(Clone, Copy, Debug)]
@@ -63,18 +63,52 @@ pub(crate) fn check_tether_length(field: &'static str, limit: Option<f64>, req: 
     if within_tether_length(Some(limit), length) { Ok(()) } else { Err(PlanError::TetherTooLong { length, limit }) }
 }
 
+/// Checks an optional capstan veto's settings; `fields` name its `mu` and `max_ratio`.
+pub(crate) fn check_capstan(fields: [&'static str; 2], capstan: Option<CapstanVeto>) -> Result<(), PlanError> {
+    match capstan.and_then(|c| c.invalid()) {
+        Some((name, value, expected)) => {
+            let field = if name == "mu" { fields[0] } else { fields[1] };
+            Err(PlanError::InvalidSetting { field, value, expected })
+        }
+        None => Ok(()),
+    }
+}
+
+/// Whether the robot following `path` from the end of `tether` (a search copy) keeps it sliding
+/// under `capstan` at every vertex (always, without a veto).
+pub(crate) fn slides_along(
+    mut tether: TetherState,
+    capstan: Option<CapstanVeto>,
+    path: &[Vec2],
+) -> Result<bool, PlanError> {
+    if capstan.is_none() {
+        return Ok(true);
+    }
+    let skip = usize::from(path.first() == Some(&tether.end()));
+    for &p in &path[skip..] {
+        tether.extend(&[p])?;
+        if !slides(capstan, &tether) {
+            return Ok(false);
+        }
+    }
+    Ok(true)
+}
+
 /// Whether the robot following `path` from the request's start keeps the taut tether of
-/// history ∪ every prefix within `limit` (always, without a budget).
-pub(crate) fn path_within_tether_length(
+/// history ∪ every prefix within `limit` and, under a capstan veto, sliding at every vertex
+/// (always, with neither).
+pub(crate) fn path_keeps_tether_limits(
     req: &PlanRequest,
     space: &mut SpaceCache,
     limit: Option<f64>,
+    capstan: Option<CapstanVeto>,
     path: &[Vec2],
 ) -> Result<bool, PlanError> {
-    if limit.is_none() {
+    if limit.is_none() && capstan.is_none() {
         return Ok(true);
     }
-    Ok(within_tether_length(limit, space.search_tether(req)?.max_taut_length_along(path)?))
+    let tether = space.search_tether(req)?;
+    Ok(within_tether_length(limit, tether.max_taut_length_along(path)?) && slides_along(tether, capstan, path)?)
 }
 
 /// The triangulated free space of the last scene a planner saw, rebuilt when the scene changes.

@@ -3,7 +3,7 @@
 
 use crate::{PlanError, PlanOutcome, PlanStats};
 use serde::Serialize;
-use tmpd_topo::{TetherState, Veto, max_abs_winding_along, within_tether_length};
+use tmpd_topo::{CapstanVeto, TetherState, Veto, max_abs_winding_along, within_tether_length};
 
 /// A planned path and what it does to the tether.
 #[derive(Clone, Debug, Serialize)]
@@ -31,16 +31,26 @@ pub struct QueryReport {
     /// Under a tether length budget: whether the tether stayed within it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub within_tether_length: Option<bool>,
+    /// With a capstan setting (issue 20): `e^{μθ}` of the taut tether after the path.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub capstan_ratio: Option<f64>,
+    /// The largest `e^{μθ}` at the path's vertices (its start included).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_capstan_ratio_along: Option<f64>,
+    /// Whether that stayed below the setting's `max_ratio`: the tether slides all along.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slides: Option<bool>,
 }
 
-/// Judges `out`, planned by `planner` from the end of `tether`, against the tangle threshold and
-/// a tether length budget (`None`: none).
+/// Judges `out`, planned by `planner` from the end of `tether`, against the tangle threshold, a
+/// tether length budget (`None`: none) and a capstan setting (`None`: not reported).
 pub fn judge(
     planner: &'static str,
     tether: &TetherState,
     out: PlanOutcome,
     threshold: f64,
     tether_length: Option<f64>,
+    capstan: Option<CapstanVeto>,
 ) -> Result<QueryReport, PlanError> {
     let veto = Veto::new(threshold);
     let mut after = tether.clone();
@@ -48,6 +58,18 @@ pub fn judge(
     let along = max_abs_winding_along(tether.winding(), &out.path, tether.space().centers());
     let longest = tether.max_taut_length_along(&out.path)?;
     let tangle_free = veto.allows(after.winding());
+    let capstan_along = match capstan {
+        Some(c) => {
+            let mut t = tether.search_copy();
+            let mut max = t.capstan_ratio(c.mu);
+            for &p in out.path.iter().skip(usize::from(out.path.first() == Some(&t.end()))) {
+                t.extend(&[p])?;
+                max = max.max(t.capstan_ratio(c.mu));
+            }
+            Some((c, after.capstan_ratio(c.mu), max))
+        }
+        None => None,
+    };
     Ok(QueryReport {
         planner,
         path: out.path.iter().map(|p| [p.x, p.y]).collect(),
@@ -60,5 +82,8 @@ pub fn judge(
         max_taut_length_along: longest,
         stats: out.stats,
         within_tether_length: tether_length.map(|_| within_tether_length(tether_length, longest)),
+        capstan_ratio: capstan_along.map(|c| c.1),
+        max_capstan_ratio_along: capstan_along.map(|c| c.2),
+        slides: capstan_along.map(|(c, _, max)| max < c.max_ratio),
     })
 }

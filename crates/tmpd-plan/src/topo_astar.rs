@@ -6,14 +6,16 @@
 //! `W_hist + turns(p) − turns(start) + Σ cut crossings`, and the crossings are integer counts
 //! updated by sign tests.
 
-use crate::planner::{SpaceCache, check_tether_length, path_within_tether_length};
+use crate::planner::{SpaceCache, check_capstan, check_tether_length, path_keeps_tether_limits};
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 use tmpd_geom::Vec2;
-use tmpd_topo::{ClassKey, DEFAULT_THRESHOLD, SleeveArena, Veto, VetoMode, angle_turns, cut_crossing, winding_cell};
+use tmpd_topo::{
+    CapstanVeto, ClassKey, DEFAULT_THRESHOLD, SleeveArena, Veto, VetoMode, angle_turns, cut_crossing, winding_cell,
+};
 
 /// Topo-A* parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -35,6 +37,10 @@ pub struct TopoAstarConfig {
     /// stays within it. A veto on the path found at the goal, not a pruning: the search goes on to
     /// the next goal state when it fails, so it may miss a path that keeps within it.
     pub tether_length: Option<f64>,
+    /// The capstan (snag) veto (`None`: none, the paper's): the taut tether slides
+    /// (`e^{μθ} < max_ratio`) at every vertex of the path. Checked like the length budget, on the
+    /// path found at the goal.
+    pub capstan: Option<CapstanVeto>,
 }
 
 impl Default for TopoAstarConfig {
@@ -45,6 +51,7 @@ impl Default for TopoAstarConfig {
             threshold: DEFAULT_THRESHOLD,
             veto: VetoMode::End,
             tether_length: None,
+            capstan: None,
         }
     }
 }
@@ -91,6 +98,7 @@ impl Planner for TopoAstar {
         crate::planner::check_positive("threshold", self.cfg.threshold, true)?;
         crate::planner::check_class_key("key.tolerance", &self.cfg.key)?;
         check_tether_length("tether_length", self.cfg.tether_length, req)?;
+        check_capstan(["capstan.mu", "capstan.max_ratio"], self.cfg.capstan)?;
         let clock = stop.start();
         let (scene, r) = (req.scene, req.robot_radius);
         let (res, veto) = (self.cfg.resolution, Veto::new(self.cfg.threshold));
@@ -147,9 +155,9 @@ impl Planner for TopoAstar {
                     }
                     path.reverse();
                     path.dedup();
-                    // Over the length budget: the state is expanded like any other.
-                    let limit = self.cfg.tether_length;
-                    if path_within_tether_length(req, &mut self.space, limit, &path)? {
+                    // Over the length budget or snagged: the state is expanded like any other.
+                    let (limit, capstan) = (self.cfg.tether_length, self.cfg.capstan);
+                    if path_keeps_tether_limits(req, &mut self.space, limit, capstan, &path)? {
                         let stats = PlanStats::search(clock.elapsed_s(), it, states.len());
                         return Ok(PlanOutcome { path, stats, tangle_free: Some(true) });
                     }

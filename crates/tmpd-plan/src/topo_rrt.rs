@@ -5,14 +5,16 @@
 //! keeps the winding vector of its branch and the veto is `max |W_hist + W_branch| < W_th`: exact,
 //! with no taut tether computed in the loop.
 
-use crate::planner::{SpaceCache, check_tether_length};
+use crate::planner::{SpaceCache, check_capstan, check_tether_length};
 use crate::rrt_connect::sample_in_bounds;
 use crate::tree::{Tree, steer};
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 use tmpd_geom::Vec2;
-use tmpd_topo::{DEFAULT_THRESHOLD, TetherState, Veto, VetoMode, add_segment_winding, within_tether_length};
+use tmpd_topo::{
+    CapstanVeto, DEFAULT_THRESHOLD, TetherState, Veto, VetoMode, add_segment_winding, slides, within_tether_length,
+};
 
 /// Topo-RRT parameters; defaults from the paper and its code.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -38,6 +40,9 @@ pub struct TopoRrtConfig {
     /// copy) and an extension that pulls it past the budget is not added. (A veto at the goal
     /// alone fails: the one tree reaches the goal's region by one class only.)
     pub tether_length: Option<f64>,
+    /// The capstan (snag) veto (`None`: none, the paper's): pruned like the length budget, on
+    /// each node's tether (`e^{μθ} < max_ratio`).
+    pub capstan: Option<CapstanVeto>,
 }
 
 impl Default for TopoRrtConfig {
@@ -50,6 +55,7 @@ impl Default for TopoRrtConfig {
             threshold: DEFAULT_THRESHOLD,
             veto: VetoMode::End,
             tether_length: None,
+            capstan: None,
         }
     }
 }
@@ -91,6 +97,7 @@ impl Planner for TopoRrt {
             });
         }
         check_tether_length("tether_length", self.cfg.tether_length, req)?;
+        check_capstan(["capstan.mu", "capstan.max_ratio"], self.cfg.capstan)?;
         let clock = stop.start();
         let centers: Vec<Vec2> = req.scene.obstacles.iter().map(|o| o.shape.center()).collect();
         let m = centers.len();
@@ -101,9 +108,9 @@ impl Planner for TopoRrt {
         for restart in 0..=self.cfg.restarts {
             let mut tree = Tree::new(req.start);
             let mut wind: Vec<f64> = vec![0.0; m]; // node-major winding vectors of the branches
-            // Under a length budget, each node's tether.
+            // Under a length budget or a capstan veto, each node's tether.
             let mut tethers: Vec<TetherState> = Vec::new();
-            if self.cfg.tether_length.is_some() {
+            if self.cfg.tether_length.is_some() || self.cfg.capstan.is_some() {
                 tethers.push(self.space.search_tether(req)?);
             }
             for _ in 0..self.cfg.iterations {
@@ -124,8 +131,8 @@ impl Planner for TopoRrt {
                 if !veto.allows_sum(&base, &w) {
                     continue;
                 }
-                let limit = self.cfg.tether_length;
-                let within = |t: &TetherState| within_tether_length(limit, t.taut_length());
+                let (limit, capstan) = (self.cfg.tether_length, self.cfg.capstan);
+                let within = |t: &TetherState| within_tether_length(limit, t.taut_length()) && slides(capstan, t);
                 if let Some(t) = tethers.get(n) {
                     let mut t = t.clone();
                     t.extend(&[to])?;

@@ -16,7 +16,7 @@
 //! homotopy class instead: with equal classes the shorter partial path still dominates, since what
 //! remains depends on the tether now and not on how it got there.
 
-use crate::planner::{SpaceCache, check_tether_length};
+use crate::planner::{SpaceCache, check_capstan, check_tether_length};
 use crate::tangent_graph::{QueryGraph, TangentGraph};
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
 use rand::Rng;
@@ -25,7 +25,9 @@ use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 use std::sync::Arc;
 use tmpd_geom::{Vec2, polyline_length};
-use tmpd_topo::{DEFAULT_THRESHOLD, TetherState, Veto, VetoMode, add_segment_winding, within_tether_length};
+use tmpd_topo::{
+    CapstanVeto, DEFAULT_THRESHOLD, TetherState, Veto, VetoMode, add_segment_winding, slides, within_tether_length,
+};
 
 /// Topo-VG parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -50,6 +52,11 @@ pub struct TopoVgConfig {
     /// stays within it. States then carry their tether and are told apart by the exact homotopy
     /// key, since the taut length depends on the class, which the winding vector does not fix.
     pub tether_length: Option<f64>,
+    /// The capstan (snag) veto (`None`: none, the paper's): the taut tether slides
+    /// (`e^{μθ} < max_ratio`) at every vertex of the path. Carried like the length budget: the
+    /// tether, hence its ratio, is a function of the state (vertex, exact class), so the search
+    /// still returns the shortest path that passes.
+    pub capstan: Option<CapstanVeto>,
 }
 
 impl Default for TopoVgConfig {
@@ -61,6 +68,7 @@ impl Default for TopoVgConfig {
             length_factor: 3.0,
             length_extra: 2.0,
             tether_length: None,
+            capstan: None,
         }
     }
 }
@@ -160,6 +168,8 @@ impl TopoVg {
         crate::planner::check_positive("length_factor", self.cfg.length_factor, false)?;
         let limit = self.cfg.tether_length;
         check_tether_length("tether_length", limit, req)?;
+        let capstan = self.cfg.capstan;
+        check_capstan(["capstan.mu", "capstan.max_ratio"], capstan)?;
         let clock = stop.start();
         let graph = self.graph_for(req.scene, req.robot_radius)?;
         let q = graph.query(req.start, req.goal, self.cfg.arc_step.min(1.0));
@@ -185,9 +195,10 @@ impl TopoVg {
         let centers: Vec<Vec2> = req.scene.obstacles.iter().map(|o| o.shape.center()).collect();
         let m = centers.len();
         let base = req.tether.map_or_else(|| vec![0.0; m], |t| t.winding().to_vec());
-        // Under a length budget each state carries its tether (a search copy: the sleeve alone).
+        // Under a length budget or a capstan veto each state carries its tether (a search copy:
+        // the sleeve alone).
         let mut tethers: Vec<TetherState> = Vec::new();
-        if limit.is_some() {
+        if limit.is_some() || capstan.is_some() {
             tethers.push(self.space.search_tether(req)?);
         }
         let key = |w: &[f64], t: Option<&TetherState>| -> Box<[i64]> {
@@ -260,7 +271,7 @@ impl TopoVg {
                         let mut t = t.clone();
                         for &p in &e.points {
                             t.extend(&[p])?;
-                            if !within_tether_length(limit, t.taut_length()) {
+                            if !(within_tether_length(limit, t.taut_length()) && slides(capstan, &t)) {
                                 allowed = false;
                                 break;
                             }

@@ -262,6 +262,15 @@ impl PyTetherState {
     fn is_tangled(&self, threshold: f64) -> bool {
         self.state.is_tangled(threshold)
     }
+    fn wrap_angles(&self) -> Vec<f64> {
+        self.state.wrap_angles()
+    }
+    fn capstan_ratio(&self, mu: f64) -> PyResult<f64> {
+        if !(mu.is_finite() && mu >= 0.0) {
+            return Err(invalid(format!("mu {mu} is not a finite number ≥ 0")));
+        }
+        Ok(self.state.capstan_ratio(mu))
+    }
     fn homotopy_key(&self) -> PyHomotopyKey {
         key(self.state.homotopy_key())
     }
@@ -313,6 +322,7 @@ struct PyPlanner {
     planner: Mutex<Box<dyn tmpd_plan::Planner + Send>>,
     threshold: f64,
     tether_length: Option<f64>,
+    capstan: Option<tmpd_topo::CapstanVeto>,
 }
 
 #[pymethods]
@@ -327,14 +337,15 @@ impl PyPlanner {
         let prior = if kind.uses_model() { Some(model(model_file)? as Arc<dyn Prior>) } else { None };
         let planner = kind.build(prior, &overrides).map_err(|e| invalid(chain(&e)))?;
         let settings = planner.settings();
-        let pick = |v: &Value| v.get("tether_length").and_then(Value::as_f64);
-        let tether_length = pick(&settings).or_else(|| settings.get("backend").and_then(pick));
-        let threshold = settings
-            .get("threshold")
-            .or_else(|| settings.get("backend").and_then(|b| b.get("threshold")))
+        let tether_length = kind.tether_setting(&settings, "tether_length").and_then(Value::as_f64);
+        let capstan = kind.tether_setting(&settings, "capstan").and_then(|v| serde_json::from_value(v.clone()).ok());
+        // Reported at the paper's threshold when the planner has none or lifted it (capstan alone).
+        let threshold = kind
+            .tether_setting(&settings, "threshold")
             .and_then(Value::as_f64)
+            .filter(|&t| t < f64::MAX)
             .unwrap_or(DEFAULT_THRESHOLD);
-        Ok(Self { kind, planner: Mutex::new(planner), threshold, tether_length })
+        Ok(Self { kind, planner: Mutex::new(planner), threshold, tether_length, capstan })
     }
 
     fn name(&self) -> &'static str {
@@ -373,13 +384,13 @@ impl PyPlanner {
             Some(t) => t.state.clone(),
             None => TetherState::new(scene.space()?, start).map_err(|e| invalid(chain(&e)))?,
         };
-        let (threshold, limit) = (self.threshold, self.tether_length);
+        let (threshold, limit, capstan) = (self.threshold, self.tether_length, self.capstan);
         let mut report = released(py, || {
             let mut planner = self.planner.lock().map_err(|_| error(OTHER, "the planner is poisoned", json!({})))?;
             let req = PlanRequest { scene: &scene.scene, robot_radius, start, goal, tether: Some(&tether) };
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             let out = planner.plan(&req, &StopCondition::time(timeout), &mut rng).map_err(|e| plan_error(&e))?;
-            judge(planner.name(), &tether, out, threshold, limit).map_err(|e| plan_error(&e))
+            judge(planner.name(), &tether, out, threshold, limit, capstan).map_err(|e| plan_error(&e))
         })?;
         // The path crosses as bytes, the rest as JSON.
         let path: Vec<Vec2> = std::mem::take(&mut report.path).iter().map(|&[x, y]| Vec2::new(x, y)).collect();

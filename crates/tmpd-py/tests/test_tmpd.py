@@ -120,6 +120,29 @@ def test_a_tethered_plan_takes_the_longer_class_where_the_shortest_path_tangles(
     assert length(vg.path) > length(free.path) + 0.1
 
 
+def test_the_capstan_veto_keeps_the_tether_sliding():
+    # Over the top of the post, round its right side to below it; the short way on to the
+    # lower left wraps the post by ~175 degrees: e^{0.3 theta} ~ 2.5, under the winding threshold.
+    scene = tmpd.Scene.from_json(POST)
+    hist = np.array([[-0.6, 0.0], [-0.3, 0.35], [0.3, 0.35], [0.5, 0.0], [0.3, -0.35]])
+    start, goal = hist[-1], (-0.3, -0.35)
+    veto = {"mu": 0.3, "max_ratio": 2.0}
+    for planner in ["topo-vg", "topo-astar", "topo-rrt"]:
+        free = tmpd.plan(scene, start, goal, planner=planner, tether=hist, seed=1)
+        assert free.tangle_free and free.capstan_ratio is None, "reported under a capstan setting only"
+        r = tmpd.plan(scene, start, goal, planner=planner, tether=hist, seed=1, capstan=veto)
+        assert r.slides is True and r.capstan_ratio < 2.0 and r.max_capstan_ratio_along < 2.0, planner
+        assert np.allclose(r.path[-1], goal)
+    short = tmpd.plan(scene, start, goal, planner="topo-vg", tether=hist)
+    after = tmpd.TetherState.from_path(scene, hist)
+    after.append(short.path)
+    assert after.capstan_ratio(0.3) > 2.0, "without it the shortest path snags"
+    r = tmpd.plan(scene, start, goal, planner="tmpd", tether=hist, backend={"capstan": veto})
+    assert r.capstan_ratio is not None and r.slides == (r.max_capstan_ratio_along < 2.0)
+    with pytest.raises(tmpd.InvalidInput, match="capstan.max_ratio"):
+        tmpd.plan(scene, start, goal, planner="topo-vg", tether=hist, capstan={"mu": 0.3, "max_ratio": 0.5})
+
+
 def test_every_planner_of_the_registry_plans_on_the_shipped_model():
     scene = tmpd.Scene.random(seed=1)
     names = tmpd.planners()

@@ -31,6 +31,12 @@ pub struct Cable {
     min_clearance: f64,
     chain: Chain,
     stretch: f64,
+    /// Each segment's tension (N) in the last substep: its constraint passes' multipliers / h².
+    tension: Vec<f64>,
+    /// Whether the anchor end is free, held by `base_tension` (else pinned).
+    free_base: bool,
+    /// Friction taken back from each particle this substep (m).
+    friction_used: Vec<f64>,
 }
 
 /// How a settle phase ended.
@@ -67,13 +73,59 @@ impl Cable {
             min_clearance: f64::INFINITY,
             chain: Chain::default(),
             stretch: 0.0,
+            tension: vec![0.0; n - 1],
+            free_base: cfg.base_tension.is_some(),
+            friction_used: Vec::new(),
             cfg: cfg.clone(),
         })
+    }
+
+    /// A cable laid along `points` (anchor first; at least `cfg.particles` apart along it,
+    /// resampled to `cfg.particles` by arc length, its rest length the polyline's), at rest: the
+    /// capstan check starts from a cable already wrapped round an obstacle.
+    pub fn laid(scene: &Scene, points: &[Vec2], cfg: &CableConfig) -> Result<Self, TetherError> {
+        let first = *points.first().ok_or(TetherError::EmptyPath)?;
+        if let Some(i) = points.iter().position(|p| !p.is_finite()) {
+            return Err(TetherError::NotFinite { index: i });
+        }
+        let length = tmpd_geom::polyline_length(points);
+        let cfg = CableConfig {
+            initial_length: length,
+            max_length: cfg.max_length.max(length),
+            min_length: cfg.min_length.min(length),
+            ..cfg.clone()
+        };
+        let mut cable = Self::new(scene, first, &cfg)?;
+        cable.x = tmpd_geom::resample_polyline(points, cfg.particles);
+        cable.prev.copy_from_slice(&cable.x);
+        cable.length = length;
+        Ok(cable)
+    }
+
+    /// Sets every free particle sliding along the cable towards the robot end at `speed` (m/s):
+    /// the capstan check starts its pull in steady motion, without the shock of setting the
+    /// whole cable moving at once.
+    pub fn set_sliding(&mut self, speed: f64) {
+        let n = self.x.len();
+        for j in 0..n {
+            let d = self.x[(j + 1).min(n - 1)] - self.x[j.saturating_sub(1)];
+            let len = d.norm();
+            self.v[j] = if len > 1e-12 { d * (speed / len) } else { Vec2::default() };
+        }
     }
 
     /// The particles, from the anchor to the robot end.
     pub fn points(&self) -> &[Vec2] {
         &self.x
+    }
+    /// Each segment's tension (N, unit particle mass) in the last substep, anchor first: the
+    /// multipliers of its distance constraint over the substep's passes, divided by h².
+    pub fn tensions(&self) -> &[f64] {
+        &self.tension
+    }
+    /// The tension at the anchor end and at the robot end (the first and last segments').
+    pub fn end_tensions(&self) -> (f64, f64) {
+        (self.tension[0], self.tension[self.tension.len() - 1])
     }
     /// The robot end of the cable.
     pub fn end(&self) -> Vec2 {
@@ -134,6 +186,10 @@ impl Cable {
     /// Substep length: neither the robot nor the winch moves the cable more than `max_move`.
     fn substep(&self) -> f64 {
         self.cfg.max_substep.min(self.cfg.max_move / self.winch_speed())
+    }
+    /// The substep length `h` (s).
+    pub fn substep_length(&self) -> f64 {
+        self.substep()
     }
 
     /// Drags the robot end along `path` (its first point must be the current end) at `cfg.speed`.
@@ -200,7 +256,16 @@ impl Cable {
         // cable lies on the plane of motion).
         let damp = (-cfg.damping * h).exp();
         self.prev.copy_from_slice(&self.x);
-        for i in 1..n - 1 {
+        let first = usize::from(!self.free_base);
+        if let Some(t) = cfg.base_tension {
+            // The base winch pulls the anchor end back along the cable (unit mass).
+            let d = self.x[0] - self.x[1];
+            let len = d.norm();
+            if len > 1e-12 {
+                self.v[0] = self.v[0] + d * (h * t / len);
+            }
+        }
+        for i in first..n - 1 {
             let mut d = self.v[i] * (damp * h);
             let len = d.norm();
             if len > cfg.max_move {
@@ -228,11 +293,18 @@ impl Cable {
         let bending = cfg.bending_compliance.map(|c| c / (h * h));
         let r = Vec2::new(cfg.radius, cfg.radius);
         let (lo, hi) = (self.bounds.min + r, self.bounds.max - r);
+        let free_base = self.free_base;
+        self.tension.fill(0.0);
+        self.friction_used.clear();
+        self.friction_used.resize(n, 0.0);
         for _ in 0..cfg.iterations {
-            self.chain.solve(&mut self.x, rest, alpha);
+            self.chain.solve(&mut self.x, rest, alpha, free_base);
+            for (t, dl) in self.tension.iter_mut().zip(&self.chain.rhs) {
+                *t -= dl;
+            }
             if let Some(alpha) = bending {
                 for i in 0..n - 2 {
-                    bend(&mut self.x, i, i + 2, 2.0 * rest, alpha);
+                    bend(&mut self.x, i, i + 2, 2.0 * rest, alpha, free_base);
                 }
             }
             // No particle moves more than `max_move` in a substep before the contacts (so no
@@ -240,17 +312,24 @@ impl Cable {
             // obstacle is at most `max_move < radius` into it, and its contact pushes it back out
             // on the side it came from. Contacts themselves are not clamped (they only push out).
             let max_move = self.cfg.max_move;
-            for (p, &q) in self.x[1..n - 1].iter_mut().zip(&self.prev[1..n - 1]) {
+            for (p, &q) in self.x[first..n - 1].iter_mut().zip(&self.prev[first..n - 1]) {
                 let d = *p - q;
                 let len = d.norm();
                 let moved = if len > max_move { q + d * (max_move / len) } else { *p };
                 *p = Vec2::new(moved.x.clamp(lo.x, hi.x), moved.y.clamp(lo.y, hi.y));
+            }
+            // Friction before the contacts, so that the pass still ends with every segment out.
+            if self.cfg.friction > 0.0 {
+                self.friction(first);
             }
             self.contacts();
         }
         self.stretch = self.x.windows(2).map(|w| w[0].dist(w[1])).sum::<f64>() / self.length - 1.0;
         if self.cfg.track_clearance {
             self.min_clearance = self.min_clearance.min(self.clearance());
+        }
+        for t in &mut self.tension {
+            *t /= h * h;
         }
         // 4. Velocities.
         for i in 0..n {
@@ -260,13 +339,52 @@ impl Cable {
         self.steps += 1;
     }
 
+    /// Coulomb friction at the contacts, in each pass before its contacts (position-based, its
+    /// multiplier accumulated over the substep's passes as in XPBD): the normal multiplier of a
+    /// particle is what its two segments' tension multipliers press it onto the obstacle with
+    /// (force balance), and friction takes back up to μ times that, over the whole substep, of
+    /// its tangential move since the substep began. The chain solve of the next pass pulls a held
+    /// particle on again, so a cable the robot drags slides with friction μN at every contact.
+    fn friction(&mut self, first: usize) {
+        let n = self.x.len();
+        let (mu, reach) = (self.cfg.friction, self.cfg.radius + self.cfg.max_move);
+        let unit = |d: Vec2| {
+            let len = d.norm();
+            if len > 1e-12 { d * (1.0 / len) } else { Vec2::default() }
+        };
+        for j in first..n - 1 {
+            let x = self.x[j];
+            // Position-level multipliers so far this substep (tension · h²).
+            let mut f = unit(self.x[j + 1] - x) * self.tension[j];
+            if j > 0 {
+                f = f + unit(self.x[j - 1] - x) * self.tension[j - 1];
+            }
+            for s in self.grid.near(x, x) {
+                let (d, normal) = s.sdf_grad(x, 0.0);
+                let press = -f.dot(normal);
+                if d > reach || press <= 0.0 {
+                    continue;
+                }
+                let moved = x - self.prev[j];
+                let tangential = moved - normal * moved.dot(normal);
+                let len = tangential.norm();
+                let take = (mu * press - self.friction_used[j]).min(len);
+                if take > 0.0 && len > 0.0 {
+                    self.x[j] = self.x[j] - tangential * (take / len);
+                    self.friction_used[j] += take;
+                }
+            }
+        }
+    }
+
     /// Pushes every segment out of the obstacles to the cable radius (one Gauss–Seidel pass).
     fn contacts(&mut self) {
         let n = self.x.len();
         let radius = self.cfg.radius;
+        let free_base = self.free_base;
         for i in 0..n - 1 {
             let (a, b) = (self.x[i], self.x[i + 1]);
-            let (wa, wb) = (inv_mass(i, n), inv_mass(i + 1, n));
+            let (wa, wb) = (inv_mass(i, n, free_base), inv_mass(i + 1, n, free_base));
             for s in self.grid.near(a, b) {
                 let (t, d, normal) = closest_on_segment(s, a, b);
                 let c = d - radius;
@@ -281,15 +399,16 @@ impl Cable {
     }
 }
 
-/// Inverse mass of particle `i` of `n`: the anchor and the robot end are pinned.
-fn inv_mass(i: usize, n: usize) -> f64 {
-    if i == 0 || i == n - 1 { 0.0 } else { 1.0 }
+/// Inverse mass of particle `i` of `n`: the robot end is pinned, and the anchor unless it is
+/// free (held by a set tension).
+fn inv_mass(i: usize, n: usize, free_base: bool) -> f64 {
+    if i == n - 1 || (i == 0 && !free_base) { 0.0 } else { 1.0 }
 }
 
 /// Projects the XPBD bending constraint `|x_j − x_i| ≥ rest` (resists folding, never stretching).
-fn bend(x: &mut [Vec2], i: usize, j: usize, rest: f64, alpha: f64) {
+fn bend(x: &mut [Vec2], i: usize, j: usize, rest: f64, alpha: f64, free_base: bool) {
     let n = x.len();
-    let (wi, wj) = (inv_mass(i, n), inv_mass(j, n));
+    let (wi, wj) = (inv_mass(i, n, free_base), inv_mass(j, n, free_base));
     let d = x[j] - x[i];
     let len = d.norm();
     let c = len - rest;
@@ -317,7 +436,8 @@ impl Chain {
     /// `(J W Jᵀ + α) Δλ = −C`, tridiagonal because constraints `i` and `i + 1` share particle
     /// `i + 1`; symmetric positive definite for `α > 0`, so the Thomas algorithm needs no pivoting.
     /// Then `Δx = W Jᵀ Δλ`.
-    fn solve(&mut self, x: &mut [Vec2], rest: f64, alpha: f64) {
+    /// `rhs` holds the multipliers `Δλ` afterwards (≤ 0: a stretched segment pulls).
+    fn solve(&mut self, x: &mut [Vec2], rest: f64, alpha: f64, free_base: bool) {
         let n = x.len();
         let m = n - 1;
         self.dir.clear();
@@ -337,11 +457,12 @@ impl Chain {
             }
         }
         // A_ii = w_i + w_{i+1} + α, A_{i,i+1} = −w_{i+1} (d_i · d_{i+1}).
-        let off = |dir: &[Vec2], i: usize| -inv_mass(i + 1, n) * dir[i].dot(dir[i + 1]);
+        let w = |i: usize| inv_mass(i, n, free_base);
+        let off = |dir: &[Vec2], i: usize| -w(i + 1) * dir[i].dot(dir[i + 1]);
         self.pivot.clear();
         self.upper.clear();
         for i in 0..m {
-            let a = inv_mass(i, n) + inv_mass(i + 1, n) + alpha;
+            let a = w(i) + w(i + 1) + alpha;
             let (p, r) = if i == 0 {
                 (a, self.rhs[0])
             } else {
@@ -356,8 +477,9 @@ impl Chain {
             self.rhs[i] -= self.upper[i] * self.rhs[i + 1];
         }
         // Δx_j = w_j (d_{j−1} Δλ_{j−1} − d_j Δλ_j).
-        for (j, p) in x.iter_mut().enumerate().take(n - 1).skip(1) {
-            *p = *p + (self.dir[j - 1] * self.rhs[j - 1] - self.dir[j] * self.rhs[j]) * inv_mass(j, n);
+        for (j, p) in x.iter_mut().enumerate().take(n - 1) {
+            let back = if j > 0 { self.dir[j - 1] * self.rhs[j - 1] } else { Vec2::default() };
+            *p = *p + (back - self.dir[j] * self.rhs[j]) * w(j);
         }
     }
 }

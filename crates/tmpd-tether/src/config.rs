@@ -53,6 +53,14 @@ pub struct CableConfig {
     pub settle_window: f64,
     /// See `settle_speed`.
     pub settle_stretch: f64,
+    /// Coulomb friction coefficient μ at the cable–obstacle contacts (0: frictionless, as
+    /// before; static and kinetic equal). Position-based in each constraint pass, its multiplier
+    /// accumulated over the substep and bounded by μ times the normal one; needs `iterations ≥
+    /// 8` ([`CableConfig::FRICTION_PASSES`]).
+    pub friction: f64,
+    /// Hold the anchor end with this constant tension (N, along the cable) instead of pinning
+    /// it: the capstan check's base. `None`: pinned (the tether's anchor).
+    pub base_tension: Option<f64>,
 }
 
 impl Default for CableConfig {
@@ -78,6 +86,8 @@ impl Default for CableConfig {
             settle_speed: 2e-3,
             settle_window: 0.5,
             settle_stretch: 1e-3,
+            friction: 0.0,
+            base_tension: None,
         }
     }
 }
@@ -86,6 +96,9 @@ impl CableConfig {
     /// The fastest robot speed the simulator supports (m/s); faster speeds only cost more
     /// substeps, but this bound keeps a typo from asking for billions of them.
     pub const MAX_SPEED: f64 = 10.0;
+    /// The fewest constraint passes per substep friction runs with: its multipliers converge
+    /// over the passes (the capstan check, docs/results.md: within 1 % of e^{μθ} at 16).
+    pub const FRICTION_PASSES: usize = 8;
 
     /// Checks every field (finite, positive where it must be, `max_move < radius`).
     pub fn validate(&self) -> Result<(), TetherError> {
@@ -120,11 +133,16 @@ impl CableConfig {
             ("damping", self.damping),
             ("settle_time", self.settle_time),
             ("bending_compliance", self.bending_compliance.unwrap_or(0.0)),
+            ("friction", self.friction),
+            ("base_tension", self.base_tension.unwrap_or(0.0)),
         ];
         for (field, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(field, "must be a finite number ≥ 0");
             }
+        }
+        if self.friction > 0.0 && self.iterations < Self::FRICTION_PASSES {
+            return bad("iterations", "must be at least 8 with friction (its multipliers converge over the passes)");
         }
         if !(self.winch_relaxation > 0.0 && self.winch_relaxation < 1.0) {
             return bad("winch_relaxation", "must lie in (0, 1)");

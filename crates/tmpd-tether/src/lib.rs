@@ -9,6 +9,7 @@
 //! ([`Agreement::agrees`]) and the Hausdorff distance to the taut tether.
 
 mod cable;
+mod capstan;
 mod compare;
 mod config;
 mod contact;
@@ -16,6 +17,7 @@ mod error;
 mod simulate;
 
 pub use cable::{Cable, Settle};
+pub use capstan::{CapstanCheck, capstan_check};
 pub use compare::{Agreement, agreement, hausdorff};
 pub use config::CableConfig;
 pub use error::TetherError;

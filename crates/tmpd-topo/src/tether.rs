@@ -242,6 +242,49 @@ pub fn within_tether_length(limit: Option<f64>, length: f64) -> bool {
     limit.is_none_or(|l| length <= l * (1.0 + 1e-9))
 }
 
+/// The capstan (snag) veto (issue 20): a tether passes only if its capstan ratio `e^{μθ}`
+/// ([`TetherState::capstan_ratio`]) stays below `max_ratio`: by the capstan equation, the robot
+/// then pulls at most `max_ratio` times the anchor's tension to slide it.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CapstanVeto {
+    /// Coulomb friction coefficient at the contacts.
+    pub mu: f64,
+    /// The largest tension ratio allowed (> 1).
+    pub max_ratio: f64,
+}
+
+impl Default for CapstanVeto {
+    /// μ = 0.3 (a rope on rock), K = 5: issue 20's benchmark setting.
+    fn default() -> Self {
+        Self { mu: 0.3, max_ratio: 5.0 }
+    }
+}
+
+impl CapstanVeto {
+    /// Whether `tether` slides: `e^{μθ} < max_ratio`.
+    pub fn allows(&self, tether: &TetherState) -> bool {
+        tether.capstan_ratio(self.mu) < self.max_ratio
+    }
+
+    /// The first invalid field (`"mu"`, `"max_ratio"`), its value and what it must be; `None`
+    /// when both are valid.
+    pub fn invalid(&self) -> Option<(&'static str, f64, &'static str)> {
+        if !(self.mu.is_finite() && self.mu >= 0.0) {
+            return Some(("mu", self.mu, "a finite number ≥ 0"));
+        }
+        if self.max_ratio.is_nan() || self.max_ratio <= 1.0 {
+            return Some(("max_ratio", self.max_ratio, "a number > 1"));
+        }
+        None
+    }
+}
+
+/// Whether `tether` passes an optional capstan veto (always, without one).
+pub fn slides(capstan: Option<CapstanVeto>, tether: &TetherState) -> bool {
+    capstan.is_none_or(|c| c.allows(tether))
+}
+
 /// The taut tether of a polyline (shortest homotopic path with the same endpoints).
 pub fn taut_tether(space: Arc<FreeSpace>, path: &[Vec2]) -> Result<Vec<Vec2>, TopoError> {
     Ok(TetherState::from_path(space, path)?.taut())

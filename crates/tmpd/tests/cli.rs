@@ -130,3 +130,44 @@ fn scene_and_render_write_files() {
     // No temporary files left behind.
     assert!(std::fs::read_dir(&d).unwrap().all(|e| !e.unwrap().file_name().to_string_lossy().contains(".tmp")));
 }
+
+#[test]
+fn plan_takes_the_capstan_veto_from_the_command_line() {
+    // The tether went from the left over the top and round the right of the post to below it;
+    // the goal is below-left. The short way on wraps the post by ~175° (e^{0.3θ} ≈ 2.5).
+    let d = dir();
+    let scene = write(&d, "s.json", SCENE);
+    let tether = write(&d, "t.json", r#"{"points": [[-0.6, 0], [-0.3, 0.35], [0.3, 0.35], [0.5, 0], [0.3, -0.35]]}"#);
+    let base = ["plan", "--planner", "topo-vg", "--scene", &scene, "--tether", &tether, "--start", "0.3,-0.35"];
+    let run = |extra: &[&str]| {
+        let mut args = base.to_vec();
+        args.extend_from_slice(&["--goal", "-0.3,-0.35"]);
+        args.extend_from_slice(extra);
+        let out = tmpd(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let free = run(&["--mu", "0.3"]);
+    assert!(free["capstan_ratio"].as_f64().unwrap() > 2.0 && free["tangle_free"] == true, "{free}");
+    let vetoed = run(&["--veto", "capstan", "--mu", "0.3", "--max-tension-ratio", "2"]);
+    assert!(vetoed["capstan_ratio"].as_f64().unwrap() < 2.0 && vetoed["slides"] == true, "{vetoed}");
+    assert!(vetoed["max_capstan_ratio_along"].as_f64().unwrap() < 2.0, "{vetoed}");
+    let both = run(&["--veto", "along,both", "--max-tension-ratio", "2"]);
+    assert!(both["slides"] == true && both["tangle_free_along"] == true, "{both}");
+    assert!(free.get("slides").is_some() && run(&[]).get("capstan_ratio").is_none(), "reported on request only");
+    let fail = |extra: &[&str], needle: &str| {
+        let mut args = base.to_vec();
+        args.extend_from_slice(&["--goal", "-0.3,-0.35"]);
+        args.extend_from_slice(extra);
+        fails_with(&tmpd(&args), needle);
+    };
+    fail(&["--veto", "end,along"], "both end and along");
+    fail(&["--veto", "capstan,winding"], "more than one of");
+    fail(&["--veto", "capstan", "--max-tension-ratio", "1"], "--max-tension-ratio must be a number > 1");
+    fail(&["--max-tension-ratio", "3"], "needs --veto capstan");
+    fail(&["--veto", "capstn"], "invalid value");
+    let mut args = base.to_vec();
+    args[2] = "rrt-connect";
+    args.extend_from_slice(&["--goal", "-0.3,-0.35", "--veto", "both"]);
+    fails_with(&tmpd(&args), "needs a tethered planner");
+}

@@ -264,6 +264,16 @@ class TetherState:
         """Whether the tether winds ``≥ threshold`` around some obstacle."""
         return self._t.is_tangled(float(threshold))
 
+    def wrap_angles(self) -> np.ndarray:
+        """The angle (radians) the taut tether turns on each obstacle while in contact with it,
+        in scene order (``tmpd topo --mu``'s ``wrap_angles``)."""
+        return np.asarray(self._t.wrap_angles(), dtype=np.float64)
+
+    def capstan_ratio(self, mu: float = 0.3) -> float:
+        """``e^{μθ}``, θ the total wrap angle: by the capstan equation, the tension the robot
+        pulls with to slide a tether held at tension 1 at the anchor."""
+        return _native(self._t.capstan_ratio, float(mu))
+
     def homotopy_key(self) -> HomotopyKey:
         """The exact homotopy class of the history."""
         return HomotopyKey(self._t.homotopy_key())
@@ -310,6 +320,12 @@ class PlanResult:
     stats: Dict[str, Any] = field(default_factory=dict)
     #: Under a tether length budget: whether the tether stayed within it.
     within_tether_length: Optional[bool] = None
+    #: Under a capstan veto (``capstan={"mu": 0.3, "max_ratio": 5.0}``): e^{μθ} of the taut
+    #: tether after the path, its largest value at the path's vertices, and whether that stayed
+    #: below ``max_ratio`` (the tether slides all along).
+    capstan_ratio: Optional[float] = None
+    max_capstan_ratio_along: Optional[float] = None
+    slides: Optional[bool] = None
 
 
 def _config_json(config: Dict[str, Any]) -> str:
@@ -386,9 +402,9 @@ def plan(
 ) -> PlanResult:
     """One planning query with any planner of the registry (:func:`planners`), as ``tmpd plan``.
 
-    ``config``: the planner's settings by name, e.g. ``veto="along"``, ``tether_length=2.0``
-    (topo-vg, topo-astar, topo-rrt; TMPD's are under ``backend``), ``candidates="diffusion+topo-vg"``
-    (tmpd). Raises :class:`InvalidInput` for bad input and :class:`PlanningFailed` when no path
+    ``config``: the planner's settings by name, e.g. ``veto="along"``, ``tether_length=2.0``,
+    ``capstan={"mu": 0.3, "max_ratio": 5.0}`` (the snag veto; topo-vg, topo-astar, topo-rrt; TMPD's
+    are under ``backend``), ``candidates="diffusion+topo-vg"`` (tmpd). Raises :class:`InvalidInput` for bad input and :class:`PlanningFailed` when no path
     comes back. For many queries, build one :class:`Planner` and call its ``plan``.
     """
     return Planner(planner, model=model, **config).plan(scene, start, goal, tether, robot_radius, seed, timeout)

@@ -82,10 +82,8 @@ struct Common {
     /// Skip the figures.
     #[arg(long)]
     no_figures: bool,
-    /// When the tethered planners check the veto: `end` (the paper's) or `along` (every instant).
-    /// Both tangle-free rates are reported either way.
-    #[arg(long, value_enum, default_value = "end")]
-    veto: super::VetoArg,
+    #[command(flatten)]
+    vetoes: super::VetoArgs,
     /// Tether length budget given to every tethered planner; each step is also judged on it
     /// (`within_tether_length`). Default: none (the paper's).
     #[arg(long)]
@@ -162,6 +160,7 @@ fn merge(out: &Path, dirs: &[PathBuf], model: Option<&Path>, no_figures: bool) -
             settings: Vec::new(),
             jobs: None,
             veto: Default::default(),
+            vetoes: Default::default(),
             candidates: Default::default(),
             shard: None,
         };
@@ -232,8 +231,10 @@ fn spec(
     if c.tether_length.is_some_and(|l| !(l > 0.0 && l.is_finite())) {
         bail!("--tether-length must be a positive number");
     }
+    let (mode, kind, capstan) = c.vetoes.parse()?;
     let mut cfg = cfg;
     cfg.tether_length = c.tether_length;
+    cfg.capstan = capstan;
     let mut settings = Vec::new();
     for item in &c.config {
         let (name, json) = item.split_once('=').with_context(|| format!("--config '{item}': expected PLANNER=JSON"))?;
@@ -257,7 +258,8 @@ fn spec(
         sampler,
         settings,
         jobs: c.jobs,
-        veto: c.veto.into(),
+        veto: mode.unwrap_or_default(),
+        vetoes: kind.unwrap_or_default(),
         candidates: c.candidates,
         shard: c.shard,
     };
@@ -372,6 +374,7 @@ fn ablation(a: &Ablation) -> Result<()> {
                     model: c.model.clone(),
                     ompl_log: None,
                     config: c.config.clone(),
+                    vetoes: c.vetoes.clone(),
                     ..*c
                 },
                 &[PlannerKind::Tmpd],
@@ -388,7 +391,7 @@ fn ablation(a: &Ablation) -> Result<()> {
                 }
             };
             let all: Vec<&tmpd_bench::TrialRecord> = records.iter().collect();
-            let m = report::summarize(&all, spec.cfg.smoothness_points);
+            let m = report::summarize(&all, &spec.cfg);
             let evaluations = m.sampling.and_then(|s| s.evaluations_mean).map_or("–".into(), |e| format!("{e:.1}"));
             let retried = m.sampling.map_or("–".into(), |s| format!("{:.1} %", 100.0 * s.retried));
             let ratio = m.length_ratio.map_or("–".into(), |r| format!("{:.3}", r.median));

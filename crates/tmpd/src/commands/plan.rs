@@ -39,8 +39,12 @@ fn overrides(a: &Args) -> Result<Value> {
             v[k] = x;
         }
     }
-    if let Some(mode) = a.veto {
-        a.planner.add_veto_mode(&mut v, mode.into());
+    let (mode, kind, capstan) = a.vetoes.parse()?;
+    if let Some(mode) = mode {
+        a.planner.add_veto_mode(&mut v, mode);
+    }
+    if let Some(kind) = kind {
+        a.planner.add_veto_kind(&mut v, kind, capstan);
     }
     if a.tether_length.is_some() {
         a.planner.add_tether_length(&mut v, a.tether_length);
@@ -100,11 +104,8 @@ pub struct Args {
     /// default: the shipped model.
     #[arg(long)]
     model: Option<PathBuf>,
-    /// When a tethered planner checks the veto: `end` (the paper's: the taut tether after the
-    /// path) or `along` (every prefix of the path); default: the planner's settings (`end`).
-    /// MPD and RRTConnect have no veto and ignore it.
-    #[arg(long, value_enum)]
-    veto: Option<super::VetoArg>,
+    #[command(flatten)]
+    vetoes: super::VetoArgs,
     /// The planner's settings as a JSON object merged over its defaults, e.g.
     /// `{"sampler": {"samples": 100}}` for tmpd (field names as in config.json's `settings`).
     #[arg(long)]
@@ -147,6 +148,14 @@ pub fn run(a: Args) -> Result<()> {
     if a.tether_length.is_some_and(|l| !(l > 0.0 && l.is_finite())) {
         bail!("--tether-length must be a positive number");
     }
+    let (_, kind, capstan) = a.vetoes.parse()?;
+    let capstan_veto = kind.is_some_and(|k| k != tmpd_diffusion::VetoKind::Winding);
+    if capstan_veto && !a.planner.is_tether_aware() {
+        bail!("--veto capstan|both needs a tethered planner (topo-vg, topo-astar, topo-rrt or tmpd)");
+    }
+    if a.vetoes.max_tension_ratio.is_some() && !capstan_veto {
+        bail!("--max-tension-ratio needs --veto capstan or --veto both");
+    }
     if a.classes == Some(0) {
         bail!("--classes must be at least 1");
     }
@@ -168,6 +177,10 @@ pub fn run(a: Args) -> Result<()> {
     let model =
         if a.planner.uses_model() { Some(crate::model::load(a.model.as_deref())? as Arc<dyn Prior>) } else { None };
     let mut planner = a.planner.build(model, &overrides(&a)?)?;
+    // The output reports the capstan ratio at the planner's capstan veto, else at --mu.
+    let settings = planner.settings();
+    let vetoed = a.planner.tether_setting(&settings, "capstan").and_then(|v| serde_json::from_value(v.clone()).ok());
+    let report_capstan = vetoed.or(a.vetoes.mu.is_some().then_some(capstan));
     let req = PlanRequest {
         scene: &scene,
         robot_radius: a.robot_radius,
@@ -179,7 +192,8 @@ pub fn run(a: Args) -> Result<()> {
     let out = planner
         .plan(&req, &StopCondition::time(a.timeout), &mut rng)
         .with_context(|| format!("{} found no path", planner.name()))?;
-    let report = judge(planner.name(), &tether, out, DEFAULT_THRESHOLD, a.tether_length).context("the planned path")?;
+    let report = judge(planner.name(), &tether, out, DEFAULT_THRESHOLD, a.tether_length, report_capstan)
+        .context("the planned path")?;
     let classes = match a.classes {
         Some(k) => {
             let cfg: TopoVgConfig = serde_json::from_value(planner.settings()).context("topo-vg's settings")?;
