@@ -31,6 +31,12 @@ pub struct TetherStep {
     pub sim_time_s: f64,
     /// Wall-clock seconds.
     pub wall_time_s: f64,
+    /// Simulated `T_robot / T_base` at the end of the step's motion (issue 20).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tension_ratio: Option<f64>,
+    /// With friction: `e^{μθ}` of the taut tether at the stop.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub capstan_ratio: Option<f64>,
 }
 
 /// The simulated steps of one trial record (its collision-free executed prefix).
@@ -70,6 +76,8 @@ pub fn simulate_record(rec: &TrialRecord, cfg: &CableConfig) -> Result<TetherTri
                         steps: r.steps,
                         sim_time_s: r.sim_time_s,
                         wall_time_s: r.wall_time_s,
+                        tension_ratio: r.tension_ratio,
+                        capstan_ratio: r.capstan_ratio,
                     })
                     .collect(),
                 None,
@@ -101,6 +109,10 @@ pub struct TetherSummary {
     pub real_time_factor_median: f64,
     /// Records whose simulation failed, with the reason.
     pub errors: Vec<String>,
+    /// With friction: Spearman's rank correlation between the predicted (`capstan_ratio`) and
+    /// the simulated (`tension_ratio`) tension ratios over the steps that have both.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tension_spearman: Option<f64>,
 }
 
 /// Summaries per planner.
@@ -126,10 +138,51 @@ pub fn summarize(trials: &[TetherTrial]) -> BTreeMap<&'static str, TetherSummary
                 min_clearance: steps.iter().map(|s| s.min_clearance).fold(f64::INFINITY, f64::min),
                 real_time_factor_median: with_median(&rtf).median,
                 errors: ts.iter().filter_map(|t| t.error.as_ref().map(|e| format!("trial {}: {e}", t.trial))).collect(),
+                tension_spearman: {
+                    let (p, m): (Vec<f64>, Vec<f64>) =
+                        steps.iter().filter_map(|s| s.capstan_ratio.zip(s.tension_ratio)).unzip();
+                    spearman(&p, &m)
+                },
             };
             (name, summary)
         })
         .collect()
+}
+
+/// Ranks of `x` from 1 (ties get their mean rank).
+fn ranks(x: &[f64]) -> Vec<f64> {
+    let mut idx: Vec<usize> = (0..x.len()).collect();
+    idx.sort_by(|&a, &b| x[a].total_cmp(&x[b]));
+    let mut r = vec![0.0; x.len()];
+    let mut i = 0;
+    while i < idx.len() {
+        let mut j = i;
+        while j + 1 < idx.len() && x[idx[j + 1]] == x[idx[i]] {
+            j += 1;
+        }
+        for &k in &idx[i..=j] {
+            r[k] = 0.5 * (i + j) as f64 + 1.0;
+        }
+        i = j + 1;
+    }
+    r
+}
+
+/// Spearman's rank correlation of `a` and `b` (Pearson's on their ranks); `None` with fewer than
+/// two pairs or a constant side.
+pub fn spearman(a: &[f64], b: &[f64]) -> Option<f64> {
+    if a.len() != b.len() || a.len() < 2 {
+        return None;
+    }
+    let (ra, rb) = (ranks(a), ranks(b));
+    let mean = (a.len() as f64 + 1.0) / 2.0;
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in ra.iter().zip(&rb) {
+        sab += (x - mean) * (y - mean);
+        saa += (x - mean) * (x - mean);
+        sbb += (y - mean) * (y - mean);
+    }
+    (saa > 0.0 && sbb > 0.0).then(|| sab / (saa * sbb).sqrt())
 }
 
 /// Simulates every record (in parallel, one record per core), writes `dir/tether.jsonl` and adds

@@ -274,3 +274,15 @@ fn the_capstan_summary_is_e_to_the_mu_theta_of_the_final_tether() {
     assert!((c.ratio.p90 - theta.exp()).abs() < 1e-3 && theta.exp() > 1.5, "{c:?}");
     assert!((c.mu, c.max_ratio) == (1.0, 1.5) && (c.under - 1.0 / 3.0).abs() < 1e-12, "{c:?}");
 }
+
+#[test]
+fn spearman_is_the_rank_correlation() {
+    use tmpd_bench::tether::spearman;
+    let a = [1.0, 2.0, 3.0, 4.0];
+    assert!((spearman(&a, &[10.0, 20.0, 25.0, 100.0]).unwrap() - 1.0).abs() < 1e-12, "monotone");
+    assert!((spearman(&a, &[4.0, 3.0, 2.0, 1.0]).unwrap() + 1.0).abs() < 1e-12, "reversed");
+    // Ties get their mean rank: ranks (1, 2.5, 2.5, 4) against (1, 2, 3, 4).
+    let r = spearman(&a, &[1.0, 2.0, 2.0, 3.0]).unwrap();
+    assert!((r - 4.5 / (5.0f64 * 4.5).sqrt()).abs() < 1e-12, "{r}");
+    assert!(spearman(&a, &[1.0; 4]).is_none() && spearman(&a[..1], &a[..1]).is_none());
+}

@@ -1,11 +1,13 @@
 //! The cable: an XPBD particle chain pinned at the anchor, dragged by the robot, kept gently taut
-//! by a winch, in frictionless contact with the scene's obstacles.
+//! by a winch, in contact with the scene's obstacles: frictionless, or with Coulomb friction μ
+//! (`CableConfig::friction`; the anchor end then may be held at a set tension, for the capstan
+//! check).
 //!
 //! One substep (small-steps XPBD, one constraint pass per substep):
 //! 1. damp and integrate the free particles, each move clamped to `max_move`;
 //! 2. move the robot end along its path (kinematic) and let the winch pay out or reel in;
 //! 3. project the distance constraints (rest length = cable length / segments), the optional
-//!    bending constraints, then segment–obstacle contacts and the bounds;
+//!    bending constraints, the bounds, friction (if any), then segment–obstacle contacts;
 //! 4. velocities from the position change.
 //!
 //! Because no particle moves more than `max_move < radius` per substep and every segment leaves a
@@ -17,6 +19,7 @@ use crate::{CableConfig, TetherError};
 use tmpd_geom::{Bounds, Scene, Vec2};
 
 /// The simulated cable.
+#[derive(Clone)]
 pub struct Cable {
     cfg: CableConfig,
     grid: NearObstacles,
@@ -112,6 +115,58 @@ impl Cable {
             let len = d.norm();
             self.v[j] = if len > 1e-12 { d * (speed / len) } else { Vec2::default() };
         }
+    }
+
+    /// The pull test (issue 20) on a copy of the cable as it lies, unstretched: the anchor end let
+    /// go and held at `base_tension`, no drag, no winch, the robot end pulled `distance` on along the
+    /// cable's last direction at `speed` while the cable slides; the mean robot-end tension over
+    /// the mean anchor-end tension in the second half of the pull. `None` where that pull would
+    /// enter an obstacle or no tension builds.
+    pub fn pull_test(&self, scene: &Scene, base_tension: f64, distance: f64, speed: f64) -> Option<f64> {
+        let n = self.x.len();
+        let end = self.end();
+        let d = end - self.x[n.saturating_sub(5)];
+        let len = d.norm();
+        let target = end + d * (distance / len.max(1e-12));
+        if len < 1e-9 || !scene.segment_is_free(end, target, self.cfg.radius) {
+            return None;
+        }
+        self.clone().pull(base_tension, target, speed).ok().flatten()
+    }
+
+    /// The pull of [`Cable::pull_test`] and the capstan check, on this cable: unstretched, the
+    /// anchor end let go and held at `base_tension`, no drag, no winch, the cable set sliding, the
+    /// robot end pulled straight to `to` at `speed`; the mean robot-end tension over the mean
+    /// anchor-end tension in the second half of the pull (a substep's is noisy: the chain's
+    /// constraints act only when stretched). `None` where no tension builds at the base.
+    pub(crate) fn pull(&mut self, base_tension: f64, to: Vec2, speed: f64) -> Result<Option<f64>, TetherError> {
+        // Unstretched first: the winch's stretch would spring the freed base back.
+        self.length = tmpd_geom::polyline_length(&self.x);
+        self.cfg = CableConfig {
+            base_tension: Some(base_tension),
+            damping: 0.0,
+            speed,
+            min_length: self.length,
+            max_length: self.length,
+            initial_length: self.length,
+            track_clearance: false,
+            ..self.cfg.clone()
+        };
+        self.cfg.validate()?;
+        self.free_base = true;
+        self.set_sliding(speed);
+        let from = self.end();
+        let total = (from.dist(to) / speed / self.substep()).ceil();
+        let (mut k, mut base, mut robot) = (0.0, 0.0, 0.0);
+        self.follow(&[from, to], &mut |c| {
+            k += 1.0;
+            if k > 0.5 * total {
+                let (b, r) = c.end_tensions();
+                base += b;
+                robot += r;
+            }
+        })?;
+        Ok((base > 0.0).then(|| robot / base))
     }
 
     /// The particles, from the anchor to the robot end.
@@ -422,7 +477,7 @@ fn bend(x: &mut [Vec2], i: usize, j: usize, rest: f64, alpha: f64, free_base: bo
 }
 
 /// Scratch of the exact chain solve.
-#[derive(Default)]
+#[derive(Clone, Default)]
 struct Chain {
     dir: Vec<Vec2>,
     rhs: Vec<f64>,

@@ -57,33 +57,11 @@ pub fn capstan_check(mu: f64, theta: f64, base_tension: f64, cfg: &CableConfig) 
     let pull_dir = tangent(a1);
     pts.push(on(a1) + pull_dir * LEG);
     let length = tmpd_geom::polyline_length(&pts);
-    let cfg = CableConfig {
-        friction: mu,
-        base_tension: Some(base_tension),
-        damping: 0.0,
-        min_length: length,
-        max_length: length,
-        initial_length: length,
-        track_clearance: false,
-        ..cfg.clone()
-    };
+    let cfg =
+        CableConfig { friction: mu, initial_length: length, max_length: length, min_length: length, ..cfg.clone() };
     let mut cable = Cable::laid(&scene, &pts, &cfg)?;
-    cable.set_sliding(cfg.speed);
-    let start = cable.end();
-    let end = start + pull_dir * PULL;
-    let total = (PULL / cfg.speed / cable.substep_length()).ceil();
-    // The mean tensions over the second half of the pull (a substep's is noisy: the chain's
-    // constraints act only when stretched).
-    let (mut k, mut base, mut robot) = (0.0, 0.0, 0.0);
-    cable.follow(&[start, end], &mut |c| {
-        k += 1.0;
-        if k > 0.5 * total {
-            let (b, r) = c.end_tensions();
-            base += b;
-            robot += r;
-        }
-    })?;
-    let measured = robot / base;
+    let to = cable.end() + pull_dir * PULL;
+    let measured = cable.pull(base_tension, to, cfg.speed)?.unwrap_or(f64::NAN);
     let predicted = (mu * theta).exp();
     Ok(CapstanCheck {
         mu,

@@ -7,6 +7,7 @@ use tmpd_geom::{ObstacleGrid, Scene, Shape, Vec2};
 /// lies in a grid cell can only come within `contact` of the obstacles listed there (the grid's
 /// reach is half the segment plus `contact`). Longer segments (a cable pulled hard) are checked
 /// against every obstacle.
+#[derive(Clone)]
 pub(crate) struct NearObstacles {
     shapes: Vec<Shape>,
     /// Every obstacle index (for long segments).

@@ -31,7 +31,18 @@ pub struct SimReport {
     pub length_limited: bool,
     /// The settled cable, anchor → robot.
     pub cable: Vec<[f64; 2]>,
+    /// With friction: the simulated `T_robot / T_base` (issue 20) of the settled cable's pull test
+    /// ([`Cable::pull_test`]: its base held at 10 N, the robot end pulled 5 cm on at 5 cm/s);
+    /// `None` where the pull would enter an obstacle.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tension_ratio: Option<f64>,
+    /// With friction: `e^{μθ}` of the taut tether at the stop, the capstan equation's prediction.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub capstan_ratio: Option<f64>,
 }
+
+/// The pull test's base tension (N), distance (m) and speed (m/s): the capstan check's.
+const PULL: (f64, f64, f64) = (10.0, 0.05, 0.05);
 
 /// Simulates the robot executing `path` (from the anchor `path[0]`), segment by segment
 /// (`breaks`: indices into `path` where the robot stops and the cable settles; the end always
@@ -61,6 +72,7 @@ pub fn simulate(
         cable.reset_min_clearance();
         cable.follow(part, frame)?;
         let settle = cable.settle(frame);
+        let tension_ratio = if cfg.friction > 0.0 { cable.pull_test(scene, PULL.0, PULL.1, PULL.2) } else { None };
         let Agreement { agrees, hausdorff } = agreement(cable.points(), &tether)?;
         reports.push(SimReport {
             agrees,
@@ -74,6 +86,8 @@ pub fn simulate(
             min_clearance: cable.min_clearance(),
             length_limited: cable.length_limited(),
             cable: cable.points().iter().map(|p| [p.x, p.y]).collect(),
+            tension_ratio,
+            capstan_ratio: (cfg.friction > 0.0).then(|| tether.capstan_ratio(cfg.friction)),
         });
         from = to;
     }

@@ -91,3 +91,24 @@ fn lifelong_bench_simulates_the_tether_of_every_trial() {
     let lines = std::fs::read_to_string(out.join("tether.jsonl")).unwrap();
     assert_eq!(lines.lines().count(), 2);
 }
+
+#[test]
+fn tether_sim_with_friction_reports_both_tension_ratios() {
+    let d = dir("tether-sim-mu");
+    std::fs::write(d.join("scene.json"), SCENE).unwrap();
+    std::fs::write(d.join("path.json"), half_wrap()).unwrap();
+    let (scene, path) = (s(&d.join("scene.json")), s(&d.join("path.json")));
+    let run = |extra: &[&str]| -> Value {
+        let mut args = vec!["tether-sim", "--scene", &scene, "--path", &path];
+        args.extend_from_slice(extra);
+        serde_json::from_str(ok(&tmpd(&args)).trim()).unwrap()
+    };
+    let v = run(&["--mu", "0.3"]);
+    let (predicted, measured) = (v["capstan_ratio"].as_f64().unwrap(), v["tension_ratio"].as_f64().unwrap());
+    assert!(predicted > 1.2 && v["agrees"] == true, "{v}");
+    assert!((measured / predicted - 1.0).abs() < 0.1, "the pull test slides the cable round the post: {v}");
+    let free = run(&[]);
+    assert!(free.get("capstan_ratio").is_none() && free["tension_ratio"].is_null(), "with --mu only: {free}");
+    assert_eq!(free["friction"], 0.0);
+    fails_with(&tmpd(&["tether-sim", "--scene", &scene, "--path", &path, "--mu=-1"]), "friction");
+}

@@ -24,6 +24,11 @@ pub struct Args {
     /// Number of cable particles; overrides the config.
     #[arg(long)]
     particles: Option<usize>,
+    /// Coulomb friction μ at the contacts (overrides the config's `friction`; at least 8
+    /// constraint passes then): the output adds `"capstan_ratio"` (e^{μθ} of the taut tether)
+    /// beside `"tension_ratio"` (simulated T_robot / T_base at the end of the motion).
+    #[arg(long)]
+    mu: Option<f64>,
 }
 
 /// Frames per simulated second in the animation, and the most frames it keeps.
@@ -46,6 +51,10 @@ pub fn run(a: Args) -> Result<()> {
     }
     if let Some(n) = a.particles {
         cfg.particles = n;
+    }
+    if let Some(mu) = a.mu {
+        cfg.friction = mu;
+        cfg.iterations = cfg.iterations.max(CableConfig::FRICTION_PASSES);
     }
     cfg.validate().context("cable configuration")?;
     let mut frames: Vec<(f64, Vec<tmpd_geom::Vec2>)> = Vec::new();
@@ -91,7 +100,7 @@ pub fn run(a: Args) -> Result<()> {
         render_animation(&panels, out, (1000.0 / FPS) as u32)?;
         eprintln!("animation: {}", out.display());
     }
-    let out = json!({
+    let mut out = json!({
         "agrees": r.agrees,
         "hausdorff": r.hausdorff,
         "steps": r.steps,
@@ -105,7 +114,12 @@ pub fn run(a: Args) -> Result<()> {
         "real_time_factor": r.sim_time_s / r.wall_time_s.max(1e-9),
         "particles": cfg.particles,
         "cable": r.cable,
+        "tension_ratio": r.tension_ratio,
+        "friction": cfg.friction,
     });
+    if let Some(c) = r.capstan_ratio {
+        out["capstan_ratio"] = json!(c);
+    }
     println!("{out}");
     Ok(())
 }
