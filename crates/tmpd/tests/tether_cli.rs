@@ -90,6 +90,21 @@ fn lifelong_bench_simulates_the_tether_of_every_trial() {
     assert!(t["min_clearance"].as_f64().unwrap() >= 0.0, "{t}");
     let lines = std::fs::read_to_string(out.join("tether.jsonl")).unwrap();
     assert_eq!(lines.lines().count(), 2);
+    assert!(t.get("tension_spearman").is_none() && !lines.contains("tension_ratio"), "frictionless: {t}");
+    // With --mu the cable has friction: each step's two tension ratios, and their rank correlation.
+    let out = d.join("run-mu");
+    let args = ["bench", "lifelong", "--planners", "topo-rrt", "--trials", "2", "--seed", "1", "--no-figures"];
+    ok(&tmpd(&[&args[..], &["--out", &s(&out), "--simulate-tether", "--mu", "0.3"]].concat()));
+    let results: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let t = &results["tether_sim"]["planners"]["topo-rrt"];
+    assert_eq!(results["tether_sim"]["config"]["friction"], 0.3, "{results}");
+    let rho = t["tension_spearman"].as_f64().unwrap();
+    assert!((-1.0..=1.0).contains(&rho), "{t}");
+    let trial: Value =
+        serde_json::from_str(std::fs::read_to_string(out.join("tether.jsonl")).unwrap().lines().next().unwrap())
+            .unwrap();
+    let step = &trial["steps"][0];
+    assert!(step["capstan_ratio"].as_f64().unwrap() >= 1.0, "{step}");
 }
 
 #[test]

@@ -289,11 +289,16 @@ fn lifelong(c: &Common, default_planners: &[PlannerKind], cfg: LifelongConfig) -
     }
     if c.simulate_tether {
         let bar = progress_bar("cable");
-        let summary =
-            tmpd_bench::tether::simulate_run(&records, &tmpd_tether::CableConfig::default(), &c.out, &|d, t| {
-                bar.set_length(t as u64);
-                bar.set_position(d as u64);
-            })?;
+        // With --mu, the cable has that friction too (and the passes friction needs).
+        let mut cable = tmpd_tether::CableConfig::default();
+        if let Some(mu) = c.vetoes.mu {
+            cable.friction = mu;
+            cable.iterations = cable.iterations.max(tmpd_tether::CableConfig::FRICTION_PASSES);
+        }
+        let summary = tmpd_bench::tether::simulate_run(&records, &cable, &c.out, &|d, t| {
+            bar.set_length(t as u64);
+            bar.set_position(d as u64);
+        })?;
         bar.finish_and_clear();
         println!(
             "\nphysical tether (cable simulation) vs the tether model:\n{}",

@@ -39,7 +39,9 @@ pub struct VetoArgs {
     #[arg(long, value_enum, value_delimiter = ',')]
     pub veto: Vec<VetoArg>,
     /// Friction coefficient μ of the capstan veto (default 0.3); `tmpd plan` also reports the
-    /// path's `capstan_ratio` at it with any planner, `tmpd bench` its capstan summary.
+    /// path's `capstan_ratio` at it with any planner, `tmpd bench` its capstan summary, and with
+    /// `--simulate-tether` the simulated cable gets this friction (`tether.jsonl`: each step's
+    /// `tension_ratio` and `capstan_ratio`; `results.json` → `tether_sim`: `tension_spearman`).
     #[arg(long)]
     pub mu: Option<f64>,
     /// The capstan veto's largest tension ratio K (default 5): the taut tether holds
