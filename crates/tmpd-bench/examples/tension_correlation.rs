@@ -1,6 +1,6 @@
 //! Issue 20's lifelong cable check: replays a run's executed steps with a frictional cable and
 //! compares, step by step, the capstan equation's prediction `e^{μθ}` (the taut tether's) with the
-//! simulated `T_robot / T_base` at the end of the step's motion (Spearman's ρ over the steps):
+//! simulated `T_robot / T_base` of the settled cable's pull test (Spearman's ρ over the steps):
 //! `cargo run --release -p tmpd-bench --example tension_correlation -- DIR PLANNER MU OUT.json`
 //! (e.g. `docs/results/lifelong tmpd 0.3 docs/results/capstan-check/lifelong-tmpd.json`).
 use rayon::prelude::*;

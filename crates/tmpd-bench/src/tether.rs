@@ -31,7 +31,8 @@ pub struct TetherStep {
     pub sim_time_s: f64,
     /// Wall-clock seconds.
     pub wall_time_s: f64,
-    /// Simulated `T_robot / T_base` at the end of the step's motion (issue 20).
+    /// With friction: the simulated `T_robot / T_base` of the settled cable's pull test (issue 20;
+    /// `tmpd_tether::SimReport::tension_ratio`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tension_ratio: Option<f64>,
     /// With friction: `e^{μθ}` of the taut tether at the stop.

@@ -165,7 +165,7 @@ pub fn select(
             if cfg.capstan.is_none() || cfg.veto == VetoMode::End {
                 return Ok(true);
             }
-            crate::planner::slides_along(tether.search_copy(), cfg.capstan, cand)
+            crate::planner::slides_along(tether, cfg.capstan, cand)
         };
         if veto.allows(next.winding())
             && (cfg.veto == VetoMode::End || along())

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tmpd_geom::{Scene, Vec2};
-use tmpd_topo::{CapstanVeto, ClassKey, FreeSpace, TetherState, slides, within_tether_length};
+use tmpd_topo::{CapstanVeto, ClassKey, FreeSpace, TetherState, within_tether_length};
 
 /// One planning query.
 #[derive(Clone, Copy, Debug)]
@@ -74,24 +74,17 @@ pub(crate) fn check_capstan(fields: [&'static str; 2], capstan: Option<CapstanVe
     }
 }
 
-/// Whether the robot following `path` from the end of `tether` (a search copy) keeps it sliding
-/// under `capstan` at every vertex (always, without a veto).
+/// Whether the robot following `path` from the end of `tether` keeps it sliding under `capstan`
+/// at every vertex (always, without a veto).
 pub(crate) fn slides_along(
-    mut tether: TetherState,
+    tether: &TetherState,
     capstan: Option<CapstanVeto>,
     path: &[Vec2],
 ) -> Result<bool, PlanError> {
-    if capstan.is_none() {
-        return Ok(true);
+    match capstan {
+        Some(c) => Ok(tether.max_capstan_ratio_along(path, c.mu)? < c.max_ratio),
+        None => Ok(true),
     }
-    let skip = usize::from(path.first() == Some(&tether.end()));
-    for &p in &path[skip..] {
-        tether.extend(&[p])?;
-        if !slides(capstan, &tether) {
-            return Ok(false);
-        }
-    }
-    Ok(true)
 }
 
 /// Whether the robot following `path` from the request's start keeps the taut tether of
@@ -108,7 +101,7 @@ pub(crate) fn path_keeps_tether_limits(
         return Ok(true);
     }
     let tether = space.search_tether(req)?;
-    Ok(within_tether_length(limit, tether.max_taut_length_along(path)?) && slides_along(tether, capstan, path)?)
+    Ok(within_tether_length(limit, tether.max_taut_length_along(path)?) && slides_along(&tether, capstan, path)?)
 }
 
 /// The triangulated free space of the last scene a planner saw, rebuilt when the scene changes.

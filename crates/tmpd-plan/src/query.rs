@@ -60,12 +60,7 @@ pub fn judge(
     let tangle_free = veto.allows(after.winding());
     let capstan_along = match capstan {
         Some(c) => {
-            let mut t = tether.search_copy();
-            let mut max = t.capstan_ratio(c.mu);
-            for &p in out.path.iter().skip(usize::from(out.path.first() == Some(&t.end()))) {
-                t.extend(&[p])?;
-                max = max.max(t.capstan_ratio(c.mu));
-            }
+            let max = tether.capstan_ratio(c.mu).max(tether.max_capstan_ratio_along(&out.path, c.mu)?);
             Some((c, after.capstan_ratio(c.mu), max))
         }
         None => None,

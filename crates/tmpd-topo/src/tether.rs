@@ -219,6 +219,24 @@ impl TetherState {
         Ok(longest)
     }
 
+    /// The largest capstan ratio `e^{μθ}` ([`TetherState::capstan_ratio`]) of the taut tether at
+    /// the vertices of `path` after the robot's position (a leading point equal to it is skipped;
+    /// the ratio now where there are none), as the robot follows it: what the capstan veto checks
+    /// at every vertex. The state is unchanged.
+    pub fn max_capstan_ratio_along(&self, path: &[Vec2], mu: f64) -> Result<f64, TopoError> {
+        let path = if path.first() == Some(&self.end()) { &path[1..] } else { path };
+        if path.is_empty() {
+            return Ok(self.capstan_ratio(mu));
+        }
+        let mut t = self.search_copy();
+        let mut largest = f64::NEG_INFINITY;
+        for &p in path {
+            t.extend(&[p])?;
+            largest = largest.max(t.capstan_ratio(mu));
+        }
+        Ok(largest)
+    }
+
     /// A copy for searches that keep a tether per state: the same class, winding vector and taut
     /// tether, at the cost of the sleeve alone, because it forgets the executed path: its
     /// [`TetherState::history`] is the anchor, the robot's position and what is appended later.
