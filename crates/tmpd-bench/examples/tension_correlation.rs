@@ -2,7 +2,8 @@
 //! compares, step by step, the capstan equation's prediction `e^{μθ}` (the taut tether's) with the
 //! simulated `T_robot / T_base` of the settled cable's pull test (Spearman's ρ over the steps):
 //! `cargo run --release -p tmpd-bench --example tension_correlation -- DIR PLANNER MU OUT.json`
-//! (e.g. `docs/results/lifelong tmpd 0.3 docs/results/capstan-check/lifelong-tmpd.json`).
+//! (e.g. `docs/results/lifelong tmpd 0.3 docs/results/capstan-check/lifelong-tmpd.json`); a fifth
+//! argument sets the constraint passes per substep (default `CableConfig::FRICTION_PASSES`).
 use rayon::prelude::*;
 use tmpd_bench::PlannerKind;
 use tmpd_bench::tether::{TetherTrial, simulate_record, summarize};
@@ -10,14 +11,16 @@ use tmpd_tether::CableConfig;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let [dir, planner, mu, out] = args.as_slice() else {
-        return Err("usage: tension_correlation DIR PLANNER MU OUT.json".into());
+    let (dir, planner, mu, out, passes) = match args.as_slice() {
+        [d, p, m, o] => (d, p, m, o, CableConfig::FRICTION_PASSES),
+        [d, p, m, o, n] => (d, p, m, o, n.parse()?),
+        _ => return Err("usage: tension_correlation DIR PLANNER MU OUT.json [PASSES]".into()),
     };
     let planner: PlannerKind = planner.parse()?;
     let mu: f64 = mu.parse()?;
     let records = tmpd_bench::runner::read_trials(&std::path::Path::new(dir).join("trials.jsonl"))?;
     let mine: Vec<_> = records.into_iter().filter(|r| r.planner == planner).collect();
-    let cfg = CableConfig { friction: mu, iterations: CableConfig::FRICTION_PASSES, ..CableConfig::default() };
+    let cfg = CableConfig { friction: mu, iterations: passes, ..CableConfig::default() };
     let t0 = std::time::Instant::now();
     let trials: Vec<TetherTrial> = mine.par_iter().map(|r| simulate_record(r, &cfg)).collect::<Result<_, _>>()?;
     let summary = summarize(&trials);

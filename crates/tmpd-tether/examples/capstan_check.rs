@@ -19,7 +19,7 @@ fn main() -> Result<(), tmpd_tether::TetherError> {
     }
     for (theta, mu) in [(PI, 0.3), (3.0 * PI, 0.5)] {
         for particles in [100, 200, 400] {
-            for iterations in [8, 16, 32] {
+            for iterations in [4, 8, 16, 32] {
                 run(theta, mu, particles, iterations)?;
             }
         }

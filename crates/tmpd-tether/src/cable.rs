@@ -64,7 +64,7 @@ impl Cable {
         let max_segment = 2.0 * cfg.max_length / (n - 1) as f64;
         let x = vec![anchor; n];
         Ok(Self {
-            grid: NearObstacles::new(scene, max_segment, cfg.radius + cfg.max_move),
+            grid: NearObstacles::new(scene, max_segment, cfg.radius + cfg.max_move, 4.0 * cfg.max_move),
             bounds: scene.bounds,
             v: vec![Vec2::default(); n],
             prev: x.clone(),
@@ -224,11 +224,15 @@ impl Cable {
         self.v.iter().map(|&v| v.norm()).fold(0.0, f64::max)
     }
     /// Smallest distance from a cable segment to an obstacle (its surface, not inflated).
+    /// Exact where it is at most the radius plus `max_move` (the contacts' reach); beyond, the
+    /// distance to the nearest obstacle listed near the cable (or infinity).
     pub fn clearance(&self) -> f64 {
         self.x
             .windows(2)
-            .map(|w| {
-                self.grid.near(w[0], w[1]).map(|s| closest_on_segment(s, w[0], w[1]).1).fold(f64::INFINITY, f64::min)
+            .enumerate()
+            .map(|(i, w)| {
+                let near = self.grid.near(i, w[0], w[1]).iter();
+                near.map(|&k| closest_on_segment(self.grid.shape(k), w[0], w[1]).1).fold(f64::INFINITY, f64::min)
             })
             .fold(f64::INFINITY, f64::min)
     }
@@ -311,6 +315,7 @@ impl Cable {
         // cable lies on the plane of motion).
         let damp = (-cfg.damping * h).exp();
         self.prev.copy_from_slice(&self.x);
+        self.grid.refresh_if_moved(&self.x);
         let first = usize::from(!self.free_base);
         if let Some(t) = cfg.base_tension {
             // The base winch pulls the anchor end back along the cable (unit mass).
@@ -373,6 +378,7 @@ impl Cable {
                 let moved = if len > max_move { q + d * (max_move / len) } else { *p };
                 *p = Vec2::new(moved.x.clamp(lo.x, hi.x), moved.y.clamp(lo.y, hi.y));
             }
+            self.grid.track(&self.x);
             // Friction before the contacts, so that the pass still ends with every segment out.
             if self.cfg.friction > 0.0 {
                 self.friction(first);
@@ -408,14 +414,22 @@ impl Cable {
             if len > 1e-12 { d * (1.0 / len) } else { Vec2::default() }
         };
         for j in first..n - 1 {
+            // Every obstacle within `reach` of particle j is near its segment j.
+            if self.grid.quiet(j) {
+                continue;
+            }
             let x = self.x[j];
+            let near = self.grid.near(j, x, self.x[j + 1]);
+            if near.is_empty() {
+                continue;
+            }
             // Position-level multipliers so far this substep (tension · h²).
             let mut f = unit(self.x[j + 1] - x) * self.tension[j];
             if j > 0 {
                 f = f + unit(self.x[j - 1] - x) * self.tension[j - 1];
             }
-            for s in self.grid.near(x, x) {
-                let (d, normal) = s.sdf_grad(x, 0.0);
+            for &k in near {
+                let (d, normal) = self.grid.shape(k).sdf_grad(x, 0.0);
                 let press = -f.dot(normal);
                 if d > reach || press <= 0.0 {
                     continue;
@@ -429,6 +443,7 @@ impl Cable {
                     self.friction_used[j] += take;
                 }
             }
+            self.grid.moved(j, self.x[j]);
         }
     }
 
@@ -438,17 +453,26 @@ impl Cable {
         let radius = self.cfg.radius;
         let free_base = self.free_base;
         for i in 0..n - 1 {
+            if self.grid.quiet(i) {
+                continue;
+            }
             let (a, b) = (self.x[i], self.x[i + 1]);
             let (wa, wb) = (inv_mass(i, n, free_base), inv_mass(i + 1, n, free_base));
-            for s in self.grid.near(a, b) {
-                let (t, d, normal) = closest_on_segment(s, a, b);
+            let mut pushed = false;
+            for &k in self.grid.near(i, a, b) {
+                let (t, d, normal) = closest_on_segment(self.grid.shape(k), a, b);
                 let c = d - radius;
                 let denom = wa * (1.0 - t) * (1.0 - t) + wb * t * t;
                 if c < 0.0 && denom > 1e-12 {
                     let push = -c / denom;
                     self.x[i] = self.x[i] + normal * (wa * (1.0 - t) * push);
                     self.x[i + 1] = self.x[i + 1] + normal * (wb * t * push);
+                    pushed = true;
                 }
+            }
+            if pushed {
+                self.grid.moved(i, self.x[i]);
+                self.grid.moved(i + 1, self.x[i + 1]);
             }
         }
     }

@@ -56,7 +56,8 @@ pub struct CableConfig {
     /// Coulomb friction coefficient μ at the cable–obstacle contacts (0: frictionless, as
     /// before; static and kinetic equal). Position-based in each constraint pass, its multiplier
     /// accumulated over the substep and bounded by μ times the normal one; needs `iterations ≥
-    /// 8` ([`CableConfig::FRICTION_PASSES`]).
+    /// 4` ([`CableConfig::MIN_FRICTION_PASSES`]; the commands raise it to
+    /// [`CableConfig::FRICTION_PASSES`]).
     pub friction: f64,
     /// Hold the anchor end with this constant tension (N, along the cable) instead of pinning
     /// it: the capstan check's base. `None`: pinned (the tether's anchor).
@@ -96,9 +97,13 @@ impl CableConfig {
     /// The fastest robot speed the simulator supports (m/s); faster speeds only cost more
     /// substeps, but this bound keeps a typo from asking for billions of them.
     pub const MAX_SPEED: f64 = 10.0;
-    /// The fewest constraint passes per substep friction runs with: its multipliers converge
-    /// over the passes (the capstan check, docs/results.md: within 1 % of e^{μθ} at 16).
+    /// The constraint passes per substep `tmpd tether-sim --mu` and `tmpd bench --mu` raise a
+    /// frictional cable to: its multipliers converge over the passes (the capstan check,
+    /// docs/results.md: within 1 % of e^{μθ} at 16, 8.5 % at 8 for a ratio of 111).
     pub const FRICTION_PASSES: usize = 8;
+    /// The fewest passes friction runs with at all: at 4 the capstan check holds to within 3.3 %
+    /// up to ratios of about 23, but not beyond (a ratio of 111 comes out at 28).
+    pub const MIN_FRICTION_PASSES: usize = 4;
 
     /// Checks every field (finite, positive where it must be, `max_move < radius`).
     pub fn validate(&self) -> Result<(), TetherError> {
@@ -141,8 +146,8 @@ impl CableConfig {
                 return bad(field, "must be a finite number ≥ 0");
             }
         }
-        if self.friction > 0.0 && self.iterations < Self::FRICTION_PASSES {
-            return bad("iterations", "must be at least 8 with friction (its multipliers converge over the passes)");
+        if self.friction > 0.0 && self.iterations < Self::MIN_FRICTION_PASSES {
+            return bad("iterations", "must be at least 4 with friction (its multipliers converge over the passes)");
         }
         if !(self.winch_relaxation > 0.0 && self.winch_relaxation < 1.0) {
             return bad("winch_relaxation", "must lie in (0, 1)");
