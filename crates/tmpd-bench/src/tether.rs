@@ -29,8 +29,11 @@ pub struct TetherStep {
     pub steps: u64,
     /// Simulated seconds.
     pub sim_time_s: f64,
-    /// Wall-clock seconds.
+    /// Wall-clock seconds (the pull test's apart, in `pull_wall_time_s`).
     pub wall_time_s: f64,
+    /// With friction: the pull test's wall-clock seconds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pull_wall_time_s: Option<f64>,
     /// With friction: the simulated `T_robot / T_base` of the settled cable's pull test (issue 20;
     /// `tmpd_tether::SimReport::tension_ratio`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -77,6 +80,7 @@ pub fn simulate_record(rec: &TrialRecord, cfg: &CableConfig) -> Result<TetherTri
                         steps: r.steps,
                         sim_time_s: r.sim_time_s,
                         wall_time_s: r.wall_time_s,
+                        pull_wall_time_s: r.pull_wall_time_s,
                         tension_ratio: r.tension_ratio,
                         capstan_ratio: r.capstan_ratio,
                     })

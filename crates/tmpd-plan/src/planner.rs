@@ -87,21 +87,32 @@ pub(crate) fn slides_along(
     }
 }
 
-/// Whether the robot following `path` from the request's start keeps the taut tether of
-/// history ∪ every prefix within `limit` and, under a capstan veto, sliding at every vertex
-/// (always, with neither).
-pub(crate) fn path_keeps_tether_limits(
+/// The first vertex of `path` (its index) where the robot following it from the request's start
+/// has a taut tether of history ∪ the prefix longer than `limit` or, under a capstan veto,
+/// snagged; `None` where it keeps within both at every vertex (always, with neither). A tether
+/// already over the length limit at the start gives 0.
+pub(crate) fn first_vertex_over_tether_limits(
     req: &PlanRequest,
     space: &mut SpaceCache,
     limit: Option<f64>,
     capstan: Option<CapstanVeto>,
     path: &[Vec2],
-) -> Result<bool, PlanError> {
+) -> Result<Option<usize>, PlanError> {
     if limit.is_none() && capstan.is_none() {
-        return Ok(true);
+        return Ok(None);
     }
-    let tether = space.search_tether(req)?;
-    Ok(within_tether_length(limit, tether.max_taut_length_along(path)?) && slides_along(&tether, capstan, path)?)
+    let mut tether = space.search_tether(req)?;
+    if !within_tether_length(limit, tether.taut_length()) {
+        return Ok(Some(0));
+    }
+    let skip = usize::from(path.first() == Some(&tether.end()));
+    for (i, &p) in path.iter().enumerate().skip(skip) {
+        tether.extend(&[p])?;
+        if !within_tether_length(limit, tether.taut_length()) || capstan.is_some_and(|c| !c.allows(&tether)) {
+            return Ok(Some(i));
+        }
+    }
+    Ok(None)
 }
 
 /// The triangulated free space of the last scene a planner saw, rebuilt when the scene changes.

@@ -6,7 +6,7 @@
 //! `W_hist + turns(p) − turns(start) + Σ cut crossings`, and the crossings are integer counts
 //! updated by sign tests.
 
-use crate::planner::{SpaceCache, check_capstan, check_tether_length, path_keeps_tether_limits};
+use crate::planner::{SpaceCache, check_capstan, check_tether_length, first_vertex_over_tether_limits};
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -81,6 +81,9 @@ struct State {
     parent: u32,
     g: f64,
     sleeve: u32,
+    /// The tether snags or runs over its length here (found from a goal path through it), so
+    /// every path on from it does too: it and what follows it are not expanded.
+    dead: bool,
 }
 
 impl Planner for TopoAstar {
@@ -120,7 +123,10 @@ impl Planner for TopoAstar {
             Some(a) => a.root(req.start)?,
             None => 0,
         };
-        let mut states = vec![State { cell: (0, 0), parent: u32::MAX, g: 0.0, sleeve: root_sleeve }];
+        let mut states = vec![State { cell: (0, 0), parent: u32::MAX, g: 0.0, sleeve: root_sleeve, dead: false }];
+        // With the exact key a state's tether is a function of its key (its point and class), so a
+        // state that snags bans its key; with the rounded winding key only the state itself.
+        let mut banned: std::collections::HashSet<StateKey> = std::collections::HashSet::new();
         let mut crossings: Vec<i32> = vec![0; m];
         let mut best: HashMap<StateKey, u32> = HashMap::new();
         let mut open = BinaryHeap::new();
@@ -137,6 +143,13 @@ impl Planner for TopoAstar {
             if g.is_infinite() {
                 continue; // superseded by a cheaper state of the same (cell, key)
             }
+            let parent = states[si as usize].parent;
+            if parent != u32::MAX && states[parent as usize].dead {
+                states[si as usize].dead = true;
+            }
+            if states[si as usize].dead {
+                continue;
+            }
             it += 1;
             let p = pos(cell);
             let cr: Vec<i32> = crossings[si as usize * m..(si as usize + 1) * m].to_vec();
@@ -146,20 +159,38 @@ impl Planner for TopoAstar {
                     cg[k] += cut_crossing(p, req.goal, centers[k]) as i32;
                 }
                 winding_at(req.goal, &cg, &mut w);
-                if veto.allows(&w) {
-                    let mut path = vec![req.goal];
-                    let mut i = si;
-                    while i != u32::MAX {
-                        path.push(pos(states[i as usize].cell));
-                        i = states[i as usize].parent;
-                    }
-                    path.reverse();
+                let mut ids = Vec::new();
+                let mut i = si;
+                while i != u32::MAX {
+                    ids.push(i);
+                    i = states[i as usize].parent;
+                }
+                ids.reverse();
+                // A dead ancestor expanded before it was found dead: a path through it snags.
+                if veto.allows(&w) && !ids.iter().any(|&k| states[k as usize].dead) {
+                    let mut path: Vec<Vec2> = ids.iter().map(|&k| pos(states[k as usize].cell)).collect();
+                    path.push(req.goal);
                     path.dedup();
-                    // Over the length budget or snagged: the state is expanded like any other.
+                    // Over the length budget or snagged at some vertex: that state dies (the goal
+                    // itself is no state: this one is expanded like any other).
                     let (limit, capstan) = (self.cfg.tether_length, self.cfg.capstan);
-                    if path_keeps_tether_limits(req, &mut self.space, limit, capstan, &path)? {
-                        let stats = PlanStats::search(clock.elapsed_s(), it, states.len());
-                        return Ok(PlanOutcome { path, stats, tangle_free: Some(true) });
+                    match first_vertex_over_tether_limits(req, &mut self.space, limit, capstan, &path)? {
+                        None => {
+                            let stats = PlanStats::search(clock.elapsed_s(), it, states.len());
+                            return Ok(PlanOutcome { path, stats, tangle_free: Some(true) });
+                        }
+                        Some(v) => {
+                            if let Some(&k) = ids.get(v) {
+                                let state = &mut states[k as usize];
+                                state.dead = true;
+                                if arena.is_some() {
+                                    banned.insert((state.cell, Box::new([state.sleeve as i32])));
+                                }
+                            }
+                        }
+                    }
+                    if states[si as usize].dead {
+                        continue;
                     }
                 }
             }
@@ -186,13 +217,16 @@ impl Planner for TopoAstar {
                     (None, ClassKey::Winding { tolerance }) => (0, winding_cell(&w, tolerance)),
                     (None, ClassKey::Exact) => (0, Box::new([])),
                 };
+                if banned.contains(&(nc, key.clone())) {
+                    continue;
+                }
                 let ng = g + p.dist(q);
                 let entry = best.entry((nc, key)).or_insert(u32::MAX);
                 if *entry != u32::MAX && states[*entry as usize].g <= ng + 1e-12 {
                     continue;
                 }
                 let id = states.len() as u32;
-                states.push(State { cell: nc, parent: si, g: ng, sleeve: nsleeve });
+                states.push(State { cell: nc, parent: si, g: ng, sleeve: nsleeve, dead: false });
                 crossings.extend_from_slice(&nc_cr);
                 if *entry != u32::MAX {
                     // Superseded: mark the old state stale.

@@ -73,3 +73,20 @@ fn the_topology_planners_keep_the_tether_sliding_under_the_capstan_veto() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn topo_astar_gives_up_on_a_goal_every_path_to_which_snags() {
+    // A post between start and goal, and a veto no wrap passes (e^{0.3θ} < 1.001: θ < 0.2°):
+    // each path found snags at some state, which dies with what follows it, so the search
+    // exhausts instead of walking every path through the same snag.
+    let scene = Scene::new(Bounds::square(1.0), vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)]);
+    let start = Vec2::new(-0.5, 0.0);
+    let req = PlanRequest { scene: &scene, robot_radius: 0.05, start, goal: Vec2::new(0.5, 0.0), tether: None };
+    let veto = Some(CapstanVeto { mu: MU, max_ratio: 1.001 });
+    let mut p = TopoAstar::new(TopoAstarConfig { capstan: veto, resolution: 0.05, ..Default::default() });
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    match p.plan(&req, &StopCondition::time(120.0), &mut rng) {
+        Err(PlanError::SearchExhausted { expanded, .. }) => eprintln!("exhausted after {expanded} expansions"),
+        other => panic!("{other:?}"),
+    }
+}

@@ -17,7 +17,8 @@ pub struct SimReport {
     pub steps: u64,
     /// Simulated time (s).
     pub sim_time_s: f64,
-    /// Wall-clock time of the simulation (s).
+    /// Wall-clock time of the stop (s): the motion, the settle and the check against the model;
+    /// not the pull test, which has its own ([`SimReport::pull_wall_time_s`]).
     pub wall_time_s: f64,
     /// Whether the settle phase came to rest.
     pub settled: bool,
@@ -36,6 +37,10 @@ pub struct SimReport {
     /// `None` where the pull would enter an obstacle.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tension_ratio: Option<f64>,
+    /// With friction: the pull test's wall-clock time (s; its second of simulated time is not in
+    /// `sim_time_s`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pull_wall_time_s: Option<f64>,
     /// With friction: `e^{μθ}` of the taut tether at the stop, the capstan equation's prediction.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub capstan_ratio: Option<f64>,
@@ -72,14 +77,17 @@ pub fn simulate(
         cable.reset_min_clearance();
         cable.follow(part, frame)?;
         let settle = cable.settle(frame);
-        let tension_ratio = if cfg.friction > 0.0 { cable.pull_test(scene, PULL.0, PULL.1, PULL.2) } else { None };
         let Agreement { agrees, hausdorff } = agreement(cable.points(), &tether)?;
+        let wall_time_s = t0.elapsed().as_secs_f64();
+        let t1 = std::time::Instant::now();
+        let tension_ratio = if cfg.friction > 0.0 { cable.pull_test(scene, PULL.0, PULL.1, PULL.2) } else { None };
+        let pull_wall_time_s = (cfg.friction > 0.0).then(|| t1.elapsed().as_secs_f64());
         reports.push(SimReport {
             agrees,
             hausdorff,
             steps: cable.steps() - steps0,
             sim_time_s: cable.time() - time0,
-            wall_time_s: t0.elapsed().as_secs_f64(),
+            wall_time_s,
             settled: settle.converged,
             cable_length: cable.length(),
             taut_length: tether.taut_length(),
@@ -87,6 +95,7 @@ pub fn simulate(
             length_limited: cable.length_limited(),
             cable: cable.points().iter().map(|p| [p.x, p.y]).collect(),
             tension_ratio,
+            pull_wall_time_s,
             capstan_ratio: (cfg.friction > 0.0).then(|| tether.capstan_ratio(cfg.friction)),
         });
         from = to;

@@ -111,6 +111,7 @@ pub fn run(a: Args) -> Result<()> {
         "taut_length": r.taut_length,
         "min_clearance": r.min_clearance,
         "length_limited": r.length_limited,
+        // The motion and settle against their wall time (the pull test's is apart).
         "real_time_factor": r.sim_time_s / r.wall_time_s.max(1e-9),
         "particles": cfg.particles,
         "cable": r.cable,
@@ -119,6 +120,9 @@ pub fn run(a: Args) -> Result<()> {
     });
     if let Some(c) = r.capstan_ratio {
         out["capstan_ratio"] = json!(c);
+    }
+    if let Some(t) = r.pull_wall_time_s {
+        out["pull_wall_time_s"] = json!(t);
     }
     println!("{out}");
     Ok(())
