@@ -381,7 +381,7 @@ impl Cable {
             self.grid.track(&self.x);
             // Friction before the contacts, so that the pass still ends with every segment out.
             if self.cfg.friction > 0.0 {
-                self.friction(first);
+                self.friction(first, rest);
             }
             self.contacts();
         }
@@ -405,10 +405,12 @@ impl Cable {
     /// particle is what its two segments' tension multipliers press it onto the obstacle with
     /// (force balance), and friction takes back up to μ times that, over the whole substep, of
     /// its tangential move since the substep began. The chain solve of the next pass pulls a held
-    /// particle on again, so a cable the robot drags slides with friction μN at every contact.
-    fn friction(&mut self, first: usize) {
+    /// particle on again, so a cable the robot drags slides with friction μN at every contact
+    /// (but for a particle with a segment stretched past [`FRICTION_MAX_STRETCH`]).
+    fn friction(&mut self, first: usize, rest: f64) {
         let n = self.x.len();
         let (mu, reach) = (self.cfg.friction, self.cfg.radius + self.cfg.max_move);
+        let torn = FRICTION_MAX_STRETCH * rest;
         let unit = |d: Vec2| {
             let len = d.norm();
             if len > 1e-12 { d * (1.0 / len) } else { Vec2::default() }
@@ -421,6 +423,12 @@ impl Cable {
             let x = self.x[j];
             let near = self.grid.near(j, x, self.x[j + 1]);
             if near.is_empty() {
+                continue;
+            }
+            // A segment past 1.5× its rest length is the chain failing to keep up with a robot
+            // that friction holds back, not the inextensible cable of the capstan law: holding it
+            // on runs away (segments at 10× rest length, a particle flung into an obstacle).
+            if (self.x[j + 1] - x).norm() > torn || (j > 0 && (self.x[j - 1] - x).norm() > torn) {
                 continue;
             }
             // Position-level multipliers so far this substep (tension · h²).
@@ -477,6 +485,10 @@ impl Cable {
         }
     }
 }
+
+/// Friction holds a particle only while both its segments are at most this times their rest
+/// length.
+const FRICTION_MAX_STRETCH: f64 = 1.5;
 
 /// Inverse mass of particle `i` of `n`: the robot end is pinned, and the anchor unless it is
 /// free (held by a set tension).

@@ -39,3 +39,33 @@ fn bad_friction_settings_are_errors_naming_the_field() {
         }
     }
 }
+
+#[test]
+fn a_cable_friction_holds_hard_is_never_pulled_into_an_obstacle() {
+    // Topo-A*'s trial 11 of Table II (tests/data/friction_runaway.json): at μ = 0.3 friction holds
+    // the cable round several obstacles (e^{μθ} up to 42) while the robot drags it on. Holding the
+    // particles next to the robot on stretched their segments to ten times their rest length and
+    // flung one 9.8 cm into an obstacle in the last step; every stop must keep the cable out of the
+    // obstacles and in the tether model's class.
+    let data: serde_json::Value = serde_json::from_str(include_str!("data/friction_runaway.json")).unwrap();
+    let scene = tmpd_geom::Scene::from_json_value(&data["scene"]).unwrap();
+    let path: Vec<tmpd_geom::Vec2> = serde_json::from_value::<Vec<[f64; 2]>>(data["path"].clone())
+        .unwrap()
+        .into_iter()
+        .map(|[x, y]| tmpd_geom::Vec2::new(x, y))
+        .collect();
+    let breaks: Vec<usize> = serde_json::from_value(data["breaks"].clone()).unwrap();
+    let cfg = CableConfig { friction: 0.3, iterations: CableConfig::FRICTION_PASSES, ..CableConfig::default() };
+    let reports = tmpd_tether::simulate(&scene, &path, &breaks, &cfg, &mut |_| {}).unwrap();
+    assert_eq!(reports.len(), 5);
+    for (i, r) in reports.iter().enumerate() {
+        let (t, c) = (r.tension_ratio.unwrap(), r.capstan_ratio.unwrap());
+        eprintln!(
+            "stop {i}: clearance {:.4}, agrees {}, T_robot / T_base {t:.2}, e^μθ {c:.2}",
+            r.min_clearance, r.agrees
+        );
+        assert!(r.min_clearance > 0.0 && r.agrees, "stop {i}: clearance {}, agrees {}", r.min_clearance, r.agrees);
+        // No runaway tension either (it reached 24 000 where the capstan law says 42).
+        assert!(t < 3.0 * c, "stop {i}: {t} against {c}");
+    }
+}
