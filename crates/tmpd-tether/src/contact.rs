@@ -10,9 +10,9 @@ use tmpd_geom::{ObstacleGrid, Scene, Shape, Vec2};
 ///
 /// The constraint passes of a substep ask for the same segments' neighbours many times, so each
 /// segment also keeps the obstacles within `contact + drift` of it as the cable lay at the last
-/// [`NearObstacles::refresh`]: while neither of its particles has moved more than `drift` since,
-/// every point of the segment has moved at most `drift`, so an obstacle not in that list is
-/// farther than `contact` from it. The lists are the grid's, filtered, so ascending as well:
+/// [`NearObstacles::refresh_if_moved`]: while neither of its particles has moved more than
+/// `drift` since, every point of the segment has moved at most `drift`, so an obstacle not in
+/// that list is farther than `contact` from it. The lists are the grid's, filtered, so ascending as well:
 /// whoever loops over them does the same float operations in the same order as over the grid.
 #[derive(Clone)]
 pub(crate) struct NearObstacles {
