@@ -86,6 +86,18 @@ struct State {
     dead: bool,
 }
 
+/// The states from the root to `si`.
+fn chain(states: &[State], si: u32) -> Vec<u32> {
+    let mut ids = Vec::new();
+    let mut i = si;
+    while i != u32::MAX {
+        ids.push(i);
+        i = states[i as usize].parent;
+    }
+    ids.reverse();
+    ids
+}
+
 impl Planner for TopoAstar {
     fn name(&self) -> &'static str {
         "topo-astar"
@@ -159,15 +171,9 @@ impl Planner for TopoAstar {
                     cg[k] += cut_crossing(p, req.goal, centers[k]) as i32;
                 }
                 winding_at(req.goal, &cg, &mut w);
-                let mut ids = Vec::new();
-                let mut i = si;
-                while i != u32::MAX {
-                    ids.push(i);
-                    i = states[i as usize].parent;
-                }
-                ids.reverse();
+                let ids = if veto.allows(&w) { chain(&states, si) } else { Vec::new() };
                 // A dead ancestor expanded before it was found dead: a path through it snags.
-                if veto.allows(&w) && !ids.iter().any(|&k| states[k as usize].dead) {
+                if !ids.is_empty() && !ids.iter().any(|&k| states[k as usize].dead) {
                     let mut path: Vec<Vec2> = ids.iter().map(|&k| pos(states[k as usize].cell)).collect();
                     path.push(req.goal);
                     path.dedup();

@@ -77,8 +77,10 @@ fn the_topology_planners_keep_the_tether_sliding_under_the_capstan_veto() {
 #[test]
 fn topo_astar_gives_up_on_a_goal_every_path_to_which_snags() {
     // A post between start and goal, and a veto no wrap passes (e^{0.3θ} < 1.001: θ < 0.2°):
-    // each path found snags at some state, which dies with what follows it, so the search
-    // exhausts instead of walking every path through the same snag.
+    // every path found snags at some state, which dies with what follows it; the search must end
+    // exhausted, with no path and no timeout. (Here the winding veto alone bounds the classes, so
+    // the same count of expansions comes without the state-killing: this checks the outcome, not
+    // the saving, which showed on one seed-0 lifelong trial.)
     let scene = Scene::new(Bounds::square(1.0), vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)]);
     let start = Vec2::new(-0.5, 0.0);
     let req = PlanRequest { scene: &scene, robot_radius: 0.05, start, goal: Vec2::new(0.5, 0.0), tether: None };

@@ -411,9 +411,10 @@ impl Cable {
         let n = self.x.len();
         let (mu, reach) = (self.cfg.friction, self.cfg.radius + self.cfg.max_move);
         let torn = FRICTION_MAX_STRETCH * rest;
-        let unit = |d: Vec2| {
+        // A segment's direction from the particle, and its length.
+        let toward = |d: Vec2| {
             let len = d.norm();
-            if len > 1e-12 { d * (1.0 / len) } else { Vec2::default() }
+            (if len > 1e-12 { d * (1.0 / len) } else { Vec2::default() }, len)
         };
         for j in first..n - 1 {
             // Every obstacle within `reach` of particle j is near its segment j.
@@ -428,13 +429,15 @@ impl Cable {
             // A segment past 1.5× its rest length is the chain failing to keep up with a robot
             // that friction holds back, not the inextensible cable of the capstan law: holding it
             // on runs away (segments at 10× rest length, a particle flung into an obstacle).
-            if (self.x[j + 1] - x).norm() > torn || (j > 0 && (self.x[j - 1] - x).norm() > torn) {
+            let (up, up_len) = toward(self.x[j + 1] - x);
+            let (down, down_len) = if j > 0 { toward(self.x[j - 1] - x) } else { (Vec2::default(), 0.0) };
+            if up_len > torn || down_len > torn {
                 continue;
             }
             // Position-level multipliers so far this substep (tension · h²).
-            let mut f = unit(self.x[j + 1] - x) * self.tension[j];
+            let mut f = up * self.tension[j];
             if j > 0 {
-                f = f + unit(self.x[j - 1] - x) * self.tension[j - 1];
+                f = f + down * self.tension[j - 1];
             }
             for &k in near {
                 let (d, normal) = self.grid.shape(k).sdf_grad(x, 0.0);

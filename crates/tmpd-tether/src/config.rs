@@ -105,6 +105,12 @@ impl CableConfig {
     /// up to ratios of about 23, but not beyond (a ratio of 111 comes out at 28).
     pub const MIN_FRICTION_PASSES: usize = 4;
 
+    /// This cable with Coulomb friction `mu` and at least [`CableConfig::FRICTION_PASSES`]
+    /// passes: what `tmpd tether-sim --mu` and `tmpd bench --mu` run.
+    pub fn with_friction(self, mu: f64) -> Self {
+        Self { friction: mu, iterations: self.iterations.max(Self::FRICTION_PASSES), ..self }
+    }
+
     /// Checks every field (finite, positive where it must be, `max_move < radius`).
     pub fn validate(&self) -> Result<(), TetherError> {
         let bad = |field: &'static str, why: &str| Err(TetherError::Config { field, why: why.to_string() });

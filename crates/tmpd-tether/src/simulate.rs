@@ -79,9 +79,12 @@ pub fn simulate(
         let settle = cable.settle(frame);
         let Agreement { agrees, hausdorff } = agreement(cable.points(), &tether)?;
         let wall_time_s = t0.elapsed().as_secs_f64();
-        let t1 = std::time::Instant::now();
-        let tension_ratio = if cfg.friction > 0.0 { cable.pull_test(scene, PULL.0, PULL.1, PULL.2) } else { None };
-        let pull_wall_time_s = (cfg.friction > 0.0).then(|| t1.elapsed().as_secs_f64());
+        let (tension_ratio, pull_wall_time_s) = if cfg.friction > 0.0 {
+            let t1 = std::time::Instant::now();
+            (cable.pull_test(scene, PULL.0, PULL.1, PULL.2), Some(t1.elapsed().as_secs_f64()))
+        } else {
+            (None, None)
+        };
         reports.push(SimReport {
             agrees,
             hausdorff,

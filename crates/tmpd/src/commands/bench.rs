@@ -292,8 +292,7 @@ fn lifelong(c: &Common, default_planners: &[PlannerKind], cfg: LifelongConfig) -
         // With --mu, the cable has that friction too (and the passes friction needs).
         let mut cable = tmpd_tether::CableConfig::default();
         if let Some(mu) = c.vetoes.mu {
-            cable.friction = mu;
-            cable.iterations = cable.iterations.max(tmpd_tether::CableConfig::FRICTION_PASSES);
+            cable = cable.with_friction(mu);
         }
         let summary = tmpd_bench::tether::simulate_run(&records, &cable, &c.out, &|d, t| {
             bar.set_length(t as u64);

@@ -53,8 +53,7 @@ pub fn run(a: Args) -> Result<()> {
         cfg.particles = n;
     }
     if let Some(mu) = a.mu {
-        cfg.friction = mu;
-        cfg.iterations = cfg.iterations.max(CableConfig::FRICTION_PASSES);
+        cfg = cfg.with_friction(mu);
     }
     cfg.validate().context("cable configuration")?;
     let mut frames: Vec<(f64, Vec<tmpd_geom::Vec2>)> = Vec::new();
