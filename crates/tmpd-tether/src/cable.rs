@@ -307,7 +307,8 @@ impl Cable {
         Settle { steps: max, converged: false }
     }
 
-    /// One substep of length `h` with the robot end moved to `robot`.
+    /// One substep of length `h` with the robot end moved to `robot`. The chain solve, friction
+    /// and contacts are kept out of line (`inline(never)`): inlined here, the cable ran 10 % slower.
     fn substep_to(&mut self, robot: Vec2, h: f64) {
         let n = self.x.len();
         let cfg = &self.cfg;
@@ -407,6 +408,7 @@ impl Cable {
     /// its tangential move since the substep began. The chain solve of the next pass pulls a held
     /// particle on again, so a cable the robot drags slides with friction μN at every contact
     /// (but for a particle with a segment stretched past [`FRICTION_MAX_STRETCH`]).
+    #[inline(never)] // see Cable::substep_to
     fn friction(&mut self, first: usize, rest: f64) {
         let n = self.x.len();
         let (mu, reach) = (self.cfg.friction, self.cfg.radius + self.cfg.max_move);
@@ -423,7 +425,7 @@ impl Cable {
             }
             let x = self.x[j];
             let near = self.grid.near(j, x, self.x[j + 1]);
-            if near.is_empty() {
+            if near.iter().all(|&k| self.grid.beyond(k, x, x, reach)) {
                 continue;
             }
             // A segment past 1.5× its rest length is the chain failing to keep up with a robot
@@ -440,6 +442,9 @@ impl Cable {
                 f = f + down * self.tension[j - 1];
             }
             for &k in near {
+                if self.grid.beyond(k, x, x, reach) {
+                    continue;
+                }
                 let (d, normal) = self.grid.shape(k).sdf_grad(x, 0.0);
                 let press = -f.dot(normal);
                 if d > reach || press <= 0.0 {
@@ -459,6 +464,7 @@ impl Cable {
     }
 
     /// Pushes every segment out of the obstacles to the cable radius (one Gauss–Seidel pass).
+    #[inline(never)] // see Cable::substep_to
     fn contacts(&mut self) {
         let n = self.x.len();
         let radius = self.cfg.radius;
@@ -470,7 +476,11 @@ impl Cable {
             let (a, b) = (self.x[i], self.x[i + 1]);
             let (wa, wb) = (inv_mass(i, n, free_base), inv_mass(i + 1, n, free_base));
             let mut pushed = false;
+            let (lo, hi) = (Vec2::new(a.x.min(b.x), a.y.min(b.y)), Vec2::new(a.x.max(b.x), a.y.max(b.y)));
             for &k in self.grid.near(i, a, b) {
+                if self.grid.beyond(k, lo, hi, radius) {
+                    continue;
+                }
                 let (t, d, normal) = closest_on_segment(self.grid.shape(k), a, b);
                 let c = d - radius;
                 let denom = wa * (1.0 - t) * (1.0 - t) + wb * t * t;
@@ -520,7 +530,7 @@ fn bend(x: &mut [Vec2], i: usize, j: usize, rest: f64, alpha: f64, free_base: bo
 struct Chain {
     dir: Vec<Vec2>,
     rhs: Vec<f64>,
-    pivot: Vec<f64>,
+    off: Vec<f64>,
     upper: Vec<f64>,
 }
 
@@ -531,49 +541,90 @@ impl Chain {
     /// `i + 1`; symmetric positive definite for `α > 0`, so the Thomas algorithm needs no pivoting.
     /// Then `Δx = W Jᵀ Δλ`.
     /// `rhs` holds the multipliers `Δλ` afterwards (≤ 0: a stretched segment pulls).
+    #[inline(never)] // see Cable::substep_to
     fn solve(&mut self, x: &mut [Vec2], rest: f64, alpha: f64, free_base: bool) {
         let n = x.len();
         let m = n - 1;
-        self.dir.clear();
-        self.rhs.clear();
-        for i in 0..m {
-            let d = x[i + 1] - x[i];
-            let len = d.norm();
+        let w = |i: usize| inv_mass(i, n, free_base);
+        self.dir.resize(m, Vec2::default());
+        self.rhs.resize(m, 0.0);
+        for ((d, r), s) in self.dir.iter_mut().zip(&mut self.rhs).zip(x.windows(2)) {
+            let e = s[1] - s[0];
+            let len = e.norm();
             // A cable pulls but never pushes: only stretched segments are constrained (a slack
             // straight cable would otherwise buckle into zig-zags). Coincident particles (cable
             // paid out at one point) carry no constraint either.
-            if len < 1e-12 || len <= rest {
-                self.dir.push(Vec2::default());
-                self.rhs.push(0.0);
-            } else {
-                self.dir.push(d * (1.0 / len));
-                self.rhs.push(rest - len);
-            }
+            (*d, *r) = if len < 1e-12 || len <= rest { (Vec2::default(), 0.0) } else { (e * (1.0 / len), rest - len) };
         }
-        // A_ii = w_i + w_{i+1} + α, A_{i,i+1} = −w_{i+1} (d_i · d_{i+1}).
-        let w = |i: usize| inv_mass(i, n, free_base);
-        let off = |dir: &[Vec2], i: usize| -w(i + 1) * dir[i].dot(dir[i + 1]);
-        self.pivot.clear();
-        self.upper.clear();
-        for i in 0..m {
+        // A_ii = w_i + w_{i+1} + α, A_{i,i+1} = −w_{i+1} (d_i · d_{i+1}), first apart from the
+        // sweeps: each step of the forward sweep waits on the last one's division, so it does
+        // nothing else, and both sweeps carry their running value in a register.
+        self.off.clear();
+        self.off.extend(self.dir.windows(2).enumerate().map(|(i, d)| -w(i + 1) * d[0].dot(d[1])));
+        self.off.push(0.0);
+        self.upper.resize(m, 0.0);
+        let (mut up, mut lambda, mut b) = (0.0, 0.0, 0.0);
+        for (i, ((r, u), &c)) in self.rhs.iter_mut().zip(&mut self.upper).zip(&self.off).enumerate() {
             let a = w(i) + w(i + 1) + alpha;
-            let (p, r) = if i == 0 {
-                (a, self.rhs[0])
-            } else {
-                let b = off(&self.dir, i - 1);
-                (a - b * self.upper[i - 1], self.rhs[i] - b * self.rhs[i - 1])
-            };
-            self.pivot.push(p);
-            self.rhs[i] = r / p;
-            self.upper.push(if i + 1 < m { off(&self.dir, i) / p } else { 0.0 });
+            let (p, q) = if i == 0 { (a, *r) } else { (a - b * up, *r - b * lambda) };
+            lambda = q / p;
+            *r = lambda;
+            up = c / p;
+            *u = up;
+            b = c;
         }
-        for i in (0..m - 1).rev() {
-            self.rhs[i] -= self.upper[i] * self.rhs[i + 1];
+        for (r, &u) in self.rhs[..m - 1].iter_mut().zip(&self.upper[..m - 1]).rev() {
+            lambda = *r - u * lambda;
+            *r = lambda;
         }
         // Δx_j = w_j (d_{j−1} Δλ_{j−1} − d_j Δλ_j).
         for (j, p) in x.iter_mut().enumerate().take(n - 1) {
             let back = if j > 0 { self.dir[j - 1] * self.rhs[j - 1] } else { Vec2::default() };
             *p = *p + (back - self.dir[j] * self.rhs[j]) * w(j);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_chain_solve_satisfies_its_tridiagonal_system() {
+        // A zig-zag of 9 particles, every other segment slack; both ends pinned, then the base free.
+        let x0: Vec<Vec2> = (0..9)
+            .map(|i| Vec2::new(0.013 * i as f64, if i % 2 == 0 { 0.0 } else { 0.004 + 0.001 * i as f64 }))
+            .collect();
+        let (rest, alpha) = (0.012, 0.3);
+        for free_base in [false, true] {
+            let mut x = x0.clone();
+            let mut chain = Chain::default();
+            chain.solve(&mut x, rest, alpha, free_base);
+            let (n, m) = (x0.len(), x0.len() - 1);
+            let w = |i: usize| inv_mass(i, n, free_base);
+            // (J W Jᵀ + α) Δλ = −C over the stretched segments, Δλ = 0 on the slack ones.
+            for i in 0..m {
+                let (d, len) = ((x0[i + 1] - x0[i]) * (1.0 / x0[i].dist(x0[i + 1])), x0[i].dist(x0[i + 1]));
+                if len <= rest {
+                    assert_eq!(chain.rhs[i], 0.0, "slack segment {i}");
+                    continue;
+                }
+                let mut row = (w(i) + w(i + 1) + alpha) * chain.rhs[i];
+                if i > 0 {
+                    row -= w(i) * chain.dir[i - 1].dot(d) * chain.rhs[i - 1];
+                }
+                if i + 1 < m {
+                    row -= w(i + 1) * d.dot(chain.dir[i + 1]) * chain.rhs[i + 1];
+                }
+                assert!((row - (rest - len)).abs() < 1e-15, "row {i}: {row} vs {}", rest - len);
+            }
+            // Δx = W Jᵀ Δλ: pinned particles stay, the rest move along their segments.
+            assert_eq!(x[n - 1], x0[n - 1]);
+            assert_eq!(x[0] == x0[0], !free_base);
+            for j in 1..n - 1 {
+                let want = chain.dir[j - 1] * chain.rhs[j - 1] - chain.dir[j] * chain.rhs[j];
+                assert!((x[j] - x0[j] - want).norm() < 1e-15, "particle {j}");
+            }
         }
     }
 }

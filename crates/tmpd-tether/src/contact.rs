@@ -17,6 +17,8 @@ use tmpd_geom::{ObstacleGrid, Scene, Shape, Vec2};
 #[derive(Clone)]
 pub(crate) struct NearObstacles {
     shapes: Vec<Shape>,
+    /// Each shape's bounding box.
+    boxes: Vec<(Vec2, Vec2)>,
     /// Every obstacle index (for long segments).
     all: Vec<u32>,
     max_segment: f64,
@@ -41,6 +43,7 @@ impl NearObstacles {
         let shapes: Vec<Shape> = scene.obstacles.iter().map(|o| o.shape).collect();
         Self {
             all: (0..shapes.len() as u32).collect(),
+            boxes: shapes.iter().map(|s| s.aabb()).collect(),
             shapes,
             max_segment,
             grid: ObstacleGrid::new(scene, reach, 64, reach),
@@ -56,6 +59,16 @@ impl NearObstacles {
     /// The obstacle `k` (an index these lists give).
     pub(crate) fn shape(&self, k: u32) -> &Shape {
         &self.shapes[k as usize]
+    }
+
+    /// Whether obstacle `k` is surely farther than `dist` from every point of the box `lo`–`hi`
+    /// (a point, or a segment's bounding box): their bounding boxes are more than `dist` apart
+    /// along an axis (by a margin far above rounding). A quick, exact skip: an obstacle it passes
+    /// is one the exact distance would find beyond `dist` too.
+    pub(crate) fn beyond(&self, k: u32, lo: Vec2, hi: Vec2, dist: f64) -> bool {
+        let (blo, bhi) = self.boxes[k as usize];
+        let gap = dist + 1e-9;
+        lo.x > bhi.x + gap || lo.y > bhi.y + gap || blo.x > hi.x + gap || blo.y > hi.y + gap
     }
 
     /// The grid's obstacles that may come within `contact + drift` of the segment `a`–`b`.
@@ -77,6 +90,7 @@ impl NearObstacles {
 
     /// Lists each segment's obstacles anew if some particle of `x` has moved more than half the
     /// drift since the last refresh (so the substep's own moves seldom exceed the rest).
+    #[inline(never)] // see Cable::substep_to
     pub(crate) fn refresh_if_moved(&mut self, x: &[Vec2]) {
         let half = 0.25 * self.drift * self.drift;
         if self.reference.len() == x.len() && x.iter().zip(&self.reference).all(|(p, r)| (*p - *r).norm2() <= half) {
@@ -103,6 +117,7 @@ impl NearObstacles {
     }
 
     /// Notes, for every particle of `x`, whether it has moved more than `drift` since the refresh.
+    #[inline(never)] // see Cable::substep_to
     pub(crate) fn track(&mut self, x: &[Vec2]) {
         let d2 = self.drift * self.drift;
         for ((o, p), r) in self.out.iter_mut().zip(x).zip(&self.reference) {
@@ -234,5 +249,36 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn beyond_passes_only_obstacles_the_exact_distance_finds_beyond() {
+        let mut k = 11u64;
+        let obstacles = (0..30)
+            .map(|i| {
+                let c = Vec2::new(0.5 * uniform(&mut k), 0.5 * uniform(&mut k));
+                let h = Vec2::new(0.02 + 0.1 * uniform(&mut k).abs(), 0.02 + 0.1 * uniform(&mut k).abs());
+                if i % 2 == 0 { Obstacle::circle(c, h.x) } else { Obstacle::rect(c, h) }
+            })
+            .collect();
+        let scene = Scene::new(Bounds::square(1.0), obstacles);
+        let near = NearObstacles::new(&scene, 0.08, 0.007, 0.012);
+        let (mut skipped, mut kept) = (0, 0);
+        for _ in 0..3000 {
+            let a = Vec2::new(0.6 * uniform(&mut k), 0.6 * uniform(&mut k));
+            let b = a + Vec2::new(uniform(&mut k), uniform(&mut k)) * 0.03;
+            let (lo, hi) = (Vec2::new(a.x.min(b.x), a.y.min(b.y)), Vec2::new(a.x.max(b.x), a.y.max(b.y)));
+            let dist = 0.05 * uniform(&mut k).abs();
+            for (j, o) in scene.obstacles.iter().enumerate() {
+                if near.beyond(j as u32, lo, hi, dist) {
+                    skipped += 1;
+                    assert!(closest_on_segment(&o.shape, a, b).1 > dist, "segment {a:?}–{b:?}, obstacle {j}");
+                    assert!(o.shape.sdf_grad(a, 0.0).0 > dist);
+                } else {
+                    kept += 1;
+                }
+            }
+        }
+        assert!(skipped > 1000 && kept > 1000, "both cases occur: {skipped} skipped, {kept} kept");
     }
 }
