@@ -95,10 +95,11 @@ pub fn collision_cost(
     grad: &mut [Vec2],
 ) -> f64 {
     let near = NearObstacles::new(scene, robot_radius + margin);
-    collision_cost_on(&near, scene, robot_radius, margin, interpolation, traj, grad)
+    collision_cost_on(&near, scene, robot_radius, margin, interpolation, traj, grad).0
 }
 
-/// [`collision_cost`] on prepared [`NearObstacles`] (grown by `robot_radius + margin`).
+/// [`collision_cost`] on prepared [`NearObstacles`] (grown by `robot_radius + margin`), and the
+/// least clearance of the checked points (`margin` where none comes within it).
 fn collision_cost_on(
     near: &NearObstacles,
     scene: &Scene,
@@ -107,14 +108,15 @@ fn collision_cost_on(
     interpolation: usize,
     traj: &[Vec2],
     grad: &mut [Vec2],
-) -> f64 {
-    let mut j = 0.0;
+) -> (f64, f64) {
+    let (mut j, mut least) = (0.0, margin);
     let mut hinge = |p: Vec2| {
         let mut g = None;
         for shape in near.near(p) {
             let (d, n) = shape.sdf_grad(p, robot_radius);
             if d < margin {
                 j += margin - d;
+                least = least.min(d);
                 g = Some(g.unwrap_or_default() + n);
             }
         }
@@ -129,6 +131,7 @@ fn collision_cost_on(
         ] {
             if d - robot_radius < margin {
                 j += margin - (d - robot_radius);
+                least = least.min(d - robot_radius);
                 g = Some(g.unwrap_or_default() + n);
             }
         }
@@ -148,7 +151,7 @@ fn collision_cost_on(
             }
         }
     }
-    j
+    (j, least)
 }
 
 /// The GP prior's cost on finite-difference velocities, `Σ (4/dt) σ⁻² ‖Δ²q / dt‖²` (the
@@ -184,15 +187,15 @@ impl<'a> Guidance<'a> {
 
     /// The weighted guidance gradient of one trajectory into `out`: endpoints zeroed (they are
     /// inpainted) and each waypoint's gradient clipped to `cfg.clip`; `scratch` holds the two
-    /// costs' gradients (any contents, resized here). Returns the weighted cost.
-    pub fn gradient(&self, traj: &[Vec2], out: &mut [Vec2], scratch: &mut (Vec<Vec2>, Vec<Vec2>)) -> f64 {
+    /// costs' gradients (any contents, resized here). Returns the weighted costs.
+    pub fn gradient(&self, traj: &[Vec2], out: &mut [Vec2], scratch: &mut (Vec<Vec2>, Vec<Vec2>)) -> GuidanceCost {
         let (cfg, n) = (self.cfg, traj.len());
         let (gc, gs) = scratch;
         gc.clear();
         gc.resize(n, Vec2::default());
         gs.clear();
         gs.resize(n, Vec2::default());
-        let jc = collision_cost_on(
+        let (jc, clearance) = collision_cost_on(
             &self.near,
             self.scene,
             self.robot_radius,
@@ -213,12 +216,37 @@ impl<'a> Guidance<'a> {
                 g
             };
         }
-        cfg.collision_weight * jc + cfg.smoothness_weight * js
+        GuidanceCost { collision: cfg.collision_weight * jc, smoothness: cfg.smoothness_weight * js, clearance }
+    }
+}
+
+/// The weighted costs of one trajectory.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GuidanceCost {
+    /// The collision hinge: 0 where every checked point is clear by the margin.
+    pub collision: f64,
+    /// The smoothness cost.
+    pub smoothness: f64,
+    /// The least clearance (beyond the robot radius) of the points the hinge checks, up to the
+    /// margin: negative where one of them is in an obstacle or a wall.
+    pub clearance: f64,
+}
+
+impl GuidanceCost {
+    /// Their sum.
+    pub fn total(self) -> f64 {
+        self.collision + self.smoothness
     }
 }
 
 /// [`Guidance::gradient`] of one trajectory, unprepared.
-pub fn guidance_gradient(scene: &Scene, robot_radius: f64, cfg: &CostConfig, traj: &[Vec2], out: &mut [Vec2]) -> f64 {
+pub fn guidance_gradient(
+    scene: &Scene,
+    robot_radius: f64,
+    cfg: &CostConfig,
+    traj: &[Vec2],
+    out: &mut [Vec2],
+) -> GuidanceCost {
     Guidance::new(scene, robot_radius, cfg).gradient(traj, out, &mut (Vec::new(), Vec::new()))
 }
 
@@ -356,7 +384,7 @@ mod tests {
         let mut g = vec![Vec2::default(); t.len()];
         let cfg = CostConfig { clip: 0.005, ..CostConfig::default() };
         let j = guidance_gradient(&s, 0.05, &cfg, &t, &mut g);
-        assert!(j > 0.0);
+        assert!(j.collision > 0.0 && j.smoothness > 0.0);
         assert_eq!(g[0], Vec2::default());
         assert_eq!(g[t.len() - 1], Vec2::default());
         assert!(g.iter().all(|v| v.norm() <= 0.005 + 1e-15));

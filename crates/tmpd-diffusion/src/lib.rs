@@ -35,6 +35,6 @@ pub use model_file::{DiffusionModel, ModelConfig};
 pub use normalize::Normalizer;
 pub use planners::{Candidates, MpdConfig, MpdPlanner, TmpdConfig, TmpdDecision, TmpdPlanner, retrace_prefixes};
 pub use registry::{PlannerKind, VetoKind};
-pub use sampler::{Denoiser, Prior, SampleRequest, SamplerConfig, sample, standard_normal};
+pub use sampler::{Denoiser, Prior, SampleRequest, Sampled, SamplerConfig, sample, sample_batch, standard_normal};
 pub use schedule::{MAX_BETA, NoiseSchedule, ScheduleConfig};
 pub use scripted::ScriptedPrior;

@@ -4,7 +4,7 @@
 //! have what they need, the retries are spent, or the stop condition ends the call: it is read
 //! between batches, its iteration budget counts batches.
 
-use crate::{Prior, SampleRequest, SamplerConfig, sample};
+use crate::{Prior, SampleRequest, SamplerConfig, sample_batch};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -50,7 +50,6 @@ impl Batch {
             &retry
         };
         self.batches += 1;
-        self.evaluations += cfg.evaluations(model.schedule());
         self.retraced += usize::from(!prefixes.is_empty());
         let starts: Vec<Vec2> = prefixes.iter().filter_map(|p| p.last().copied()).collect();
         let sreq = SampleRequest {
@@ -60,9 +59,10 @@ impl Batch {
             goal: req.goal,
             starts: &starts,
         };
-        let samples = sample(model, model.schedule(), model.normalizer(), &sreq, cfg, rng)
+        let batch = sample_batch(model, model.schedule(), model.normalizer(), &sreq, cfg, rng)
             .map_err(|e| PlanError::Model(Box::new(e)))?;
-        for (i, s) in samples.into_iter().enumerate() {
+        self.evaluations += batch.evaluations;
+        for (i, s) in batch.trajectories.into_iter().enumerate() {
             let s = match prefixes.get(i % prefixes.len().max(1)) {
                 Some(p) => p.iter().chain(&s[1..]).copied().collect(),
                 None => s,
@@ -254,6 +254,10 @@ pub struct TmpdConfig {
     pub candidates: Candidates,
     /// With `candidates: diffusion+topo-vg`: how many of Topo-VG's best classes join the pool.
     pub topo_vg_classes: usize,
+    /// Ours (issue 17): samples of the first batch that start where a retrace prefix ends (as
+    /// the unwinding retries do), so that a step's first batch already holds paths that unwind
+    /// the tether; the rest start at the robot. 0 = none (the first batch as the paper's).
+    pub first_unwind: usize,
 }
 
 impl Default for TmpdConfig {
@@ -264,6 +268,7 @@ impl Default for TmpdConfig {
             unwind: true,
             candidates: Candidates::Diffusion,
             topo_vg_classes: 4,
+            first_unwind: 0,
         }
     }
 }
@@ -273,7 +278,7 @@ impl TmpdConfig {
     /// ([`SamplerConfig::paper_tmpd`]; with no retries, `unwind` has nothing to do), then
     /// Algorithm 1 over the diffusion candidates.
     pub fn paper() -> Self {
-        Self { sampler: SamplerConfig::paper_tmpd(), unwind: false, ..Self::default() }
+        Self { sampler: SamplerConfig::paper_tmpd(), unwind: false, first_unwind: 0, ..Self::default() }
     }
 }
 
@@ -352,7 +357,13 @@ impl Planner for TmpdPlanner {
         let topo_vg = self.topo_vg_candidates(req, stop)?;
         let mut batch = Batch::default();
         let (sampler, unwind) = (&self.cfg.sampler, self.cfg.unwind);
-        batch.draw(&*self.model, sampler, req, &[], rng)?;
+        batch.draw(
+            &*self.model,
+            sampler,
+            req,
+            &first_prefixes(tether, req, sampler.samples, self.cfg.first_unwind),
+            rng,
+        )?;
         let (candidates, selection) = loop {
             let candidates: Vec<Vec<Vec2>> =
                 batch.free.iter().map(|&i| batch.samples[i].clone()).chain(topo_vg.iter().cloned()).collect();
@@ -393,6 +404,20 @@ impl Planner for TmpdPlanner {
         self.last = Some(TmpdDecision { samples, free, topo_vg, selection });
         Ok(PlanOutcome { path, stats, tangle_free })
     }
+}
+
+/// The prefixes of a first batch of `samples` with `unwind` of them unwinding
+/// ([`TmpdConfig::first_unwind`]): the robot's position alone for the others. None (a plain
+/// batch) where there is nothing to unwind.
+fn first_prefixes(tether: &TetherState, req: &PlanRequest, samples: usize, unwind: usize) -> Vec<Vec<Vec2>> {
+    let retrace = if unwind > 0 { retrace_prefixes(tether, req.scene, req.robot_radius) } else { Vec::new() };
+    if retrace.is_empty() {
+        return Vec::new();
+    }
+    let direct = samples.saturating_sub(unwind);
+    (0..samples)
+        .map(|i| if i < direct { vec![req.start] } else { retrace[(i - direct) % retrace.len()].clone() })
+        .collect()
 }
 
 /// Beginnings of paths that unwind the tether, for TMPD's retry batches (every candidate so far

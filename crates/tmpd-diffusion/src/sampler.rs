@@ -85,6 +85,11 @@ pub struct SamplerConfig {
     /// the first refinements pull the guided samples back onto the data; later ones mostly
     /// undo a little of the guidance.
     pub final_evaluations: Option<usize>,
+    /// Ours (issue 17): the final refinements stop, network and guidance alike, once at least
+    /// this many samples had every point the collision hinge checks (waypoints and interpolated
+    /// points) clear of the obstacles and walls at their last guidance step: the batch then has its collision-free candidates, and what the
+    /// remaining refinements would add is smoothing. 0 = never (the papers').
+    pub early_stop: usize,
     /// Guidance costs.
     pub costs: CostConfig,
 }
@@ -108,6 +113,7 @@ impl SamplerConfig {
             step_power: 1.0,
             eta: 1.0,
             final_evaluations: None,
+            early_stop: 0,
             costs: CostConfig::default(),
         }
     }
@@ -140,7 +146,7 @@ impl SamplerConfig {
         Self::paper_tmpd().with_ours()
     }
 
-    /// Network evaluations of one batch under `schedule`.
+    /// Network evaluations of one batch under `schedule` (at most: see [`SamplerConfig::early_stop`]).
     pub fn evaluations(&self, schedule: &NoiseSchedule) -> usize {
         schedule.subsequence(self.denoise_steps, self.step_power).len() + self.final_network_steps()
     }
@@ -189,6 +195,17 @@ pub fn standard_normal(rng: &mut dyn Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
+/// One batch: its trajectories and what making them took.
+#[derive(Clone, Debug)]
+pub struct Sampled {
+    /// World coordinates, `horizon` waypoints each, exactly from the start to the goal.
+    pub trajectories: Vec<Vec<Vec2>>,
+    /// Network evaluations made.
+    pub evaluations: usize,
+    /// Final refinements made (fewer than `final_steps` where [`SamplerConfig::early_stop`] ended them).
+    pub final_steps: usize,
+}
+
 /// Samples `cfg.samples` trajectories (world coordinates, `horizon` waypoints each, exactly from
 /// the start to the goal).
 pub fn sample(
@@ -199,6 +216,18 @@ pub fn sample(
     cfg: &SamplerConfig,
     rng: &mut dyn Rng,
 ) -> Result<Vec<Vec<Vec2>>, DiffusionError> {
+    sample_batch(model, schedule, norm, req, cfg, rng).map(|s| s.trajectories)
+}
+
+/// [`sample`], with what the batch took.
+pub fn sample_batch(
+    model: &dyn Denoiser,
+    schedule: &NoiseSchedule,
+    norm: &Normalizer,
+    req: &SampleRequest,
+    cfg: &SamplerConfig,
+    rng: &mut dyn Rng,
+) -> Result<Sampled, DiffusionError> {
     let (b, h) = (cfg.samples, model.horizon());
     if b == 0 {
         return Err(DiffusionError::invalid("samples", b, "at least one sample"));
@@ -233,9 +262,19 @@ pub fn sample(
     let scale = norm.scale();
     let guidance = Guidance::new(req.scene, req.robot_radius, &cfg.costs);
     let mut eps = vec![0.0f32; x.len()];
+    // Per sample: every point the hinge checked clear at its last guidance step (the early stop).
+    let mut clear = vec![false; b];
+    let (mut evaluations, mut final_steps) = (0, 0);
     for (t, to, guide_steps, network) in reverse.chain(finals) {
         // `to`: the step a reverse step goes to (`Some(None)`: x₀); `None`: a final refinement.
+        if to.is_none() {
+            if cfg.early_stop > 0 && clear.iter().filter(|&&c| c).count() >= cfg.early_stop {
+                break;
+            }
+            final_steps += 1;
+        }
         if network {
+            evaluations += 1;
             let xf: Vec<f32> = x.iter().map(|&v| v as f32).collect();
             eps = model.predict_noise(&xf, b, t)?;
             if eps.len() != x.len() {
@@ -258,14 +297,14 @@ pub fn sample(
         };
         if guide_steps > 0 {
             // Samples are guided independently (no randomness): in parallel.
-            mu.par_chunks_mut(h * 2).for_each_init(
+            mu.par_chunks_mut(h * 2).zip(clear.par_iter_mut()).for_each_init(
                 || (vec![Vec2::default(); h], vec![Vec2::default(); h], (Vec::new(), Vec::new())),
-                |(world, grad, scratch), tr| {
+                |(world, grad, scratch), (tr, clear)| {
                     for _ in 0..guide_steps {
                         for (j, w) in world.iter_mut().enumerate() {
                             *w = norm.unnormalize([tr[2 * j], tr[2 * j + 1]]);
                         }
-                        guidance.gradient(world, grad, scratch);
+                        *clear = guidance.gradient(world, grad, scratch).clearance >= 0.0;
                         // μ is in model space: chain-rule the world-space gradient.
                         for (j, gj) in grad.iter().enumerate() {
                             tr[2 * j] -= gj.x * scale[0];
@@ -284,7 +323,7 @@ pub fn sample(
         }
         inpaint(&mut x);
     }
-    Ok((0..b)
+    let trajectories = (0..b)
         .into_par_iter()
         .map(|i| {
             let mut tr: Vec<Vec2> =
@@ -294,7 +333,8 @@ pub fn sample(
             repair(req, cfg, &guidance, &mut tr);
             tr
         })
-        .collect())
+        .collect();
+    Ok(Sampled { trajectories, evaluations, final_steps })
 }
 
 /// [`SamplerConfig::repair_steps`]: even arc-length spacing, then cost-gradient steps (world

@@ -119,6 +119,41 @@ fn when_every_candidate_tangles_tmpd_unwinds_by_retracing_its_history() {
 }
 
 #[test]
+fn a_first_batch_with_unwinding_samples_needs_no_retry_where_the_direct_ones_tangle() {
+    let Wound { scene: s, history, tether, goal } = wound();
+    let robot = *history.last().unwrap();
+    let req = request(&s, robot, goal, Some(&tether));
+    let mut tmpd = TmpdPlanner::new(straight());
+    tmpd.cfg.first_unwind = 16;
+    let out = tmpd.plan(&req, &StopCondition::default(), &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
+    assert_eq!((out.stats.batches, out.stats.retries, out.stats.retraced), (Some(1), Some(0), Some(1)));
+    assert_eq!(out.tangle_free, Some(true));
+    assert_eq!(out.path[1], history[history.len() - 2], "the chosen path backs up along the history");
+    // The first 70 − 16 samples are the direct line, the last 16 start on the retrace prefixes.
+    let decision = tmpd.last.as_ref().unwrap();
+    let n = tmpd.cfg.sampler.samples;
+    assert_eq!(decision.samples.len(), n);
+    let prefixes = retrace_prefixes(&tether, &s, 0.05);
+    for (i, sample) in decision.samples.iter().enumerate() {
+        assert_eq!(sample[0], robot);
+        if i < n - 16 {
+            assert_eq!(sample.len(), H, "sample {i} is direct");
+        } else {
+            let p = &prefixes[(i - (n - 16)) % prefixes.len()];
+            assert_eq!(&sample[..p.len()], &p[..], "sample {i} retraces prefix {}", (i - (n - 16)) % prefixes.len());
+        }
+    }
+    // At the first step (no history) there is nothing to unwind: a plain batch.
+    let fresh = TetherState::new(Arc::new(FreeSpace::new(&s).unwrap()), robot).unwrap();
+    let out = tmpd.plan(
+        &request(&s, robot, goal, Some(&fresh)),
+        &StopCondition::default(),
+        &mut ChaCha8Rng::seed_from_u64(0),
+    );
+    assert_eq!(out.unwrap().stats.retraced, Some(0));
+}
+
+#[test]
 fn a_stop_condition_ends_tmpd_between_batches_with_its_best_candidate() {
     // The same wound tether without unwinding: every batch tangles. A budget of two batches ends
     // the call after the second with the back-end's best-scored (tangling) candidate as `best`.

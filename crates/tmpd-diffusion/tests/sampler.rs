@@ -7,6 +7,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use tmpd_diffusion::{
     Denoiser, DiffusionError, NoiseSchedule, Normalizer, SampleRequest, SamplerConfig, ScheduleConfig, sample,
+    sample_batch,
 };
 use tmpd_geom::{Bounds, Obstacle, Scene, Vec2};
 
@@ -371,4 +372,44 @@ fn a_few_step_sampler_keeps_the_guidance_of_the_steps_it_skips() {
     let unguided = run(&SamplerConfig { guide_fraction: 0.0, ..cfg.clone() });
     let guided = run(&cfg);
     assert!(mean(&guided) > mean(&unguided) + 0.02, "{} vs {}", mean(&guided), mean(&unguided));
+}
+
+#[test]
+fn the_early_stop_ends_the_final_refinements_once_enough_samples_are_clear() {
+    let (straight, oracle, norm, scene) = straight_through_a_circle();
+    let req = SampleRequest { scene: &scene, robot_radius: 0.05, start: straight[0], goal: straight[63], starts: &[] };
+    let run = |cfg: &SamplerConfig| {
+        let counting = Counting(&oracle, 0.into());
+        let out =
+            sample_batch(&counting, &oracle.schedule, &norm, &req, cfg, &mut ChaCha8Rng::seed_from_u64(5)).unwrap();
+        assert_eq!(out.evaluations, counting.1.into_inner(), "it counts what it evaluates");
+        out
+    };
+    let base = SamplerConfig { repair_steps: 0, ..SamplerConfig::tmpd() };
+    let network_finals = base.final_evaluations.unwrap();
+    // Off (the default), or never reached: every refinement runs, the same samples as before.
+    let off = run(&base);
+    assert_eq!((off.final_steps, off.evaluations), (base.final_steps, base.evaluations(&oracle.schedule)));
+    let never = run(&SamplerConfig { early_stop: base.samples + 1, ..base.clone() });
+    assert_eq!(never.trajectories, off.trajectories);
+    assert_eq!(never.final_steps, base.final_steps);
+    // Unguided, every sample crosses the circle: none is ever clear, nothing stops.
+    let unguided = SamplerConfig { guide_fraction: 0.0, early_stop: 1, ..base.clone() };
+    assert_eq!(run(&unguided).final_steps, base.final_steps);
+    // On an empty scene every guided sample is clear from the start: no refinement runs, and the
+    // batch makes only the reverse process's evaluations.
+    let empty = empty_scene();
+    let open = SampleRequest { scene: &empty, ..req };
+    let cfg = SamplerConfig { early_stop: 1, ..base.clone() };
+    let counting = Counting(&oracle, 0.into());
+    let out = sample_batch(&counting, &oracle.schedule, &norm, &open, &cfg, &mut ChaCha8Rng::seed_from_u64(5)).unwrap();
+    assert_eq!(out.final_steps, 0);
+    assert_eq!(out.evaluations, cfg.evaluations(&oracle.schedule) - network_finals);
+    // Around the circle: the guidance clears samples during the refinements, and a batch asking
+    // for a few clear ones stops before the end, with no more evaluations than it has refinements.
+    let early = run(&SamplerConfig { early_stop: 2, ..base.clone() });
+    assert!(early.final_steps < base.final_steps, "stopped at {}", early.final_steps);
+    assert!(early.evaluations <= base.evaluations(&oracle.schedule));
+    let again = run(&SamplerConfig { early_stop: 2, ..base.clone() });
+    assert_eq!(again.trajectories, early.trajectories, "same seed, same samples");
 }
