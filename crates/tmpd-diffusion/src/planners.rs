@@ -248,16 +248,13 @@ pub struct TmpdConfig {
     /// The back-end (the paper's Algorithm 1 and its settings).
     pub backend: BackendConfig,
     /// Ours: retries where every candidate tangles, and collision retries after the first, are
-    /// paths that first retrace the tether ([`retrace_prefixes`]). Off = plain retries.
+    /// paths that first retrace the tether ([`retrace_prefixes`]), and so are
+    /// [`SamplerConfig::first_unwind`] samples of the first batch. Off = plain batches only.
     pub unwind: bool,
     /// Where the back-end's candidates come from (default: the paper's, diffusion only).
     pub candidates: Candidates,
     /// With `candidates: diffusion+topo-vg`: how many of Topo-VG's best classes join the pool.
     pub topo_vg_classes: usize,
-    /// Ours (issue 17): samples of the first batch that start where a retrace prefix ends (as
-    /// the unwinding retries do), so that a step's first batch already holds paths that unwind
-    /// the tether; the rest start at the robot. 0 = none (the first batch as the paper's).
-    pub first_unwind: usize,
 }
 
 impl Default for TmpdConfig {
@@ -268,7 +265,6 @@ impl Default for TmpdConfig {
             unwind: true,
             candidates: Candidates::Diffusion,
             topo_vg_classes: 4,
-            first_unwind: 0,
         }
     }
 }
@@ -278,7 +274,7 @@ impl TmpdConfig {
     /// ([`SamplerConfig::paper_tmpd`]; with no retries, `unwind` has nothing to do), then
     /// Algorithm 1 over the diffusion candidates.
     pub fn paper() -> Self {
-        Self { sampler: SamplerConfig::paper_tmpd(), unwind: false, first_unwind: 0, ..Self::default() }
+        Self { sampler: SamplerConfig::paper_tmpd(), unwind: false, ..Self::default() }
     }
 }
 
@@ -361,7 +357,7 @@ impl Planner for TmpdPlanner {
             &*self.model,
             sampler,
             req,
-            &first_prefixes(tether, req, sampler.samples, self.cfg.first_unwind),
+            &first_prefixes(tether, req, sampler.samples, if unwind { sampler.first_unwind } else { 0 }),
             rng,
         )?;
         let (candidates, selection) = loop {
@@ -407,7 +403,7 @@ impl Planner for TmpdPlanner {
 }
 
 /// The prefixes of a first batch of `samples` with `unwind` of them unwinding
-/// ([`TmpdConfig::first_unwind`]): the robot's position alone for the others. None (a plain
+/// ([`SamplerConfig::first_unwind`]): the robot's position alone for the others. None (a plain
 /// batch) where there is nothing to unwind.
 fn first_prefixes(tether: &TetherState, req: &PlanRequest, samples: usize, unwind: usize) -> Vec<Vec<Vec2>> {
     let retrace = if unwind > 0 { retrace_prefixes(tether, req.scene, req.robot_radius) } else { Vec::new() };

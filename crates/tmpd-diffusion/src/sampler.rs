@@ -90,6 +90,11 @@ pub struct SamplerConfig {
     /// points) clear of the obstacles and walls at their last guidance step: the batch then has its collision-free candidates, and what the
     /// remaining refinements would add is smoothing. 0 = never (the papers').
     pub early_stop: usize,
+    /// Ours (issue 17), read by TMPD (MPD has no tether): samples of a step's first batch that
+    /// start where a retrace prefix ends, as the unwinding retries' do, so that the first batch
+    /// already holds paths that unwind the tether; the rest start at the robot. Nothing changes
+    /// where there is no history to retrace. 0 = none (the paper's first batch).
+    pub first_unwind: usize,
     /// Guidance costs.
     pub costs: CostConfig,
 }
@@ -114,6 +119,7 @@ impl SamplerConfig {
             eta: 1.0,
             final_evaluations: None,
             early_stop: 0,
+            first_unwind: 0,
             costs: CostConfig::default(),
         }
     }
@@ -131,9 +137,18 @@ impl SamplerConfig {
         }
     }
 
-    /// What we add to a paper's schedule: the repair, the retries and the few-step sampler.
+    /// What we add to a paper's schedule: the repair, the retries, the few-step sampler and (for
+    /// TMPD) unwinding samples in the first batch.
     fn with_ours(self) -> Self {
-        Self { repair_steps: 50, retries: 8, denoise_steps: 8, step_power: 0.5, final_evaluations: Some(2), ..self }
+        Self {
+            repair_steps: 50,
+            retries: 8,
+            denoise_steps: 8,
+            step_power: 0.5,
+            final_evaluations: Some(2),
+            first_unwind: 16,
+            ..self
+        }
     }
 
     /// MPD's schedule with ours ([`Self::with_ours`]).

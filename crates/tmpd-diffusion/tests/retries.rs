@@ -95,6 +95,7 @@ fn when_every_candidate_tangles_tmpd_unwinds_by_retracing_its_history() {
     let stop = StopCondition::default();
 
     let mut tmpd = TmpdPlanner::new(straight());
+    tmpd.cfg.sampler.first_unwind = 0; // a plain first batch: its samples all tangle
     let out = tmpd.plan(&req, &stop, &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
     let decision = tmpd.last.as_ref().unwrap();
     assert_eq!((out.stats.retries, out.stats.retraced), (Some(1), Some(1)), "one unwinding retry suffices");
@@ -124,7 +125,7 @@ fn a_first_batch_with_unwinding_samples_needs_no_retry_where_the_direct_ones_tan
     let robot = *history.last().unwrap();
     let req = request(&s, robot, goal, Some(&tether));
     let mut tmpd = TmpdPlanner::new(straight());
-    tmpd.cfg.first_unwind = 16;
+    tmpd.cfg.sampler.first_unwind = 16;
     let out = tmpd.plan(&req, &StopCondition::default(), &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
     assert_eq!((out.stats.batches, out.stats.retries, out.stats.retraced), (Some(1), Some(0), Some(1)));
     assert_eq!(out.tangle_free, Some(true));

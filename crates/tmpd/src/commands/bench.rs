@@ -115,7 +115,7 @@ struct Ablation {
     common: Common,
     /// A sweep `FIELD=v1,v2,...` over a `SamplerConfig` field of TMPD (repeatable); default: the
     /// paper's four (noise_scale, samples, guide_fraction, guide_steps) and ours (denoise_steps,
-    /// retries).
+    /// retries, first_unwind).
     #[arg(long)]
     sweep: Vec<String>,
 }
@@ -337,14 +337,16 @@ fn report_figure(what: &str, path: &Path, drawn: Result<usize>) {
 }
 
 /// Table III's sweeps: the paper's four, then ours: the few-step sampler's evaluations of the
-/// reverse process, and the retries (0: our schedule's first batch alone).
-const DEFAULT_SWEEPS: [&str; 6] = [
+/// reverse process, the retries (0: our schedule's first batch alone) and the first batch's
+/// unwinding samples.
+const DEFAULT_SWEEPS: [&str; 7] = [
     "noise_scale=0.5,0.8,1.8,3.0",
     "samples=30,70,100,120",
     "guide_fraction=0.1,0.3,0.7",
     "guide_steps=5,10,15",
     "denoise_steps=4,6,8,10,25",
     "retries=0,8",
+    "first_unwind=0,8,16,32",
 ];
 
 /// `base` with `field` set to `value` (through serde, so any field of the config can be swept).
