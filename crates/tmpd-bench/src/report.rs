@@ -142,7 +142,7 @@ pub struct SamplingSummary {
     pub steps: usize,
     /// Fraction of them that drew a retry batch.
     pub retried: f64,
-    /// Fraction of them with a batch that retraced the history (TMPD's unwinding).
+    /// Fraction of them with a batch that retraced the history (TMPD's unwinding samples).
     pub retraced: f64,
     /// Batches per step: median, 90th percentile (nearest rank), maximum.
     pub batches_median: f64,

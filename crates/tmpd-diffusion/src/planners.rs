@@ -24,7 +24,7 @@ struct Batch {
     free: Vec<usize>,
     /// Batches drawn.
     batches: usize,
-    /// Batches whose samples started where a retrace prefix ends.
+    /// Batches some of whose samples started where a retrace prefix ends.
     retraced: usize,
     /// Network evaluations over the batches.
     evaluations: usize,

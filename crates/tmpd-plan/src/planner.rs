@@ -227,7 +227,8 @@ pub struct PlanStats {
     /// Diffusion planners: batches after the first (on the hotter retry schedule).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub retries: Option<usize>,
-    /// TMPD: retry batches whose samples first retrace the executed history.
+    /// TMPD: batches with samples that first retrace the executed history (retries, and a first
+    /// batch with `SamplerConfig::first_unwind` samples).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub retraced: Option<usize>,
     /// Diffusion planners: network evaluations over all batches (each batch's steps of the
