@@ -87,8 +87,9 @@ pub struct SamplerConfig {
     pub final_evaluations: Option<usize>,
     /// Ours (issue 17): the final refinements stop, network and guidance alike, once at least
     /// this many samples had every point the collision hinge checks (waypoints and interpolated
-    /// points) clear of the obstacles and walls at their last guidance step: the batch then has its collision-free candidates, and what the
-    /// remaining refinements would add is smoothing. 0 = never (the papers').
+    /// points) clear of the obstacles and walls at their last guidance step: the batch then has
+    /// its collision-free candidates, and what the remaining refinements would add is smoothing.
+    /// 0 = never (the papers').
     pub early_stop: usize,
     /// Ours (issue 17), read by TMPD (MPD has no tether): samples of a step's first batch that
     /// start where a retrace prefix ends, as the unwinding retries' do, so that the first batch
