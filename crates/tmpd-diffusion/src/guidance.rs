@@ -232,13 +232,6 @@ pub struct GuidanceCost {
     pub clearance: f64,
 }
 
-impl GuidanceCost {
-    /// Their sum.
-    pub fn total(self) -> f64 {
-        self.collision + self.smoothness
-    }
-}
-
 /// [`Guidance::gradient`] of one trajectory, unprepared.
 pub fn guidance_gradient(
     scene: &Scene,

@@ -33,8 +33,8 @@ impl ObstacleGrid {
             .collect();
         let (mut min, mut max) = (scene.bounds.min, scene.bounds.max);
         for (a, b) in &boxes {
-            min = Vec2::new(min.x.min(a.x), min.y.min(a.y));
-            max = Vec2::new(max.x.max(b.x), max.y.max(b.y));
+            min = min.min(*a);
+            max = max.max(*b);
         }
         let size = max - min;
         let cell = (size.x.max(size.y) / cells.max(1) as f64).max(min_cell).max(1e-12);

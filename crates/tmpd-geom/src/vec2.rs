@@ -47,6 +47,10 @@ impl Vec2 {
     pub fn abs(self) -> Self {
         Self::new(self.x.abs(), self.y.abs())
     }
+    /// Component-wise minimum.
+    pub fn min(self, o: Self) -> Self {
+        Self::new(self.x.min(o.x), self.y.min(o.y))
+    }
     /// Component-wise maximum.
     pub fn max(self, o: Self) -> Self {
         Self::new(self.x.max(o.x), self.y.max(o.y))

@@ -425,9 +425,9 @@ impl Cable {
             }
             let x = self.x[j];
             let near = self.grid.near(j, x, self.x[j + 1]);
-            if near.iter().all(|&k| self.grid.beyond(k, x, x, reach)) {
+            let Some(first_near) = near.iter().position(|&k| !self.grid.beyond(k, x, x, reach)) else {
                 continue;
-            }
+            };
             // A segment past 1.5× its rest length is the chain failing to keep up with a robot
             // that friction holds back, not the inextensible cable of the capstan law: holding it
             // on runs away (segments at 10× rest length, a particle flung into an obstacle).
@@ -441,7 +441,7 @@ impl Cable {
             if j > 0 {
                 f = f + down * self.tension[j - 1];
             }
-            for &k in near {
+            for &k in &near[first_near..] {
                 if self.grid.beyond(k, x, x, reach) {
                     continue;
                 }
@@ -476,7 +476,7 @@ impl Cable {
             let (a, b) = (self.x[i], self.x[i + 1]);
             let (wa, wb) = (inv_mass(i, n, free_base), inv_mass(i + 1, n, free_base));
             let mut pushed = false;
-            let (lo, hi) = (Vec2::new(a.x.min(b.x), a.y.min(b.y)), Vec2::new(a.x.max(b.x), a.y.max(b.y)));
+            let (lo, hi) = (a.min(b), a.max(b));
             for &k in self.grid.near(i, a, b) {
                 if self.grid.beyond(k, lo, hi, radius) {
                     continue;

@@ -267,7 +267,7 @@ mod tests {
         for _ in 0..3000 {
             let a = Vec2::new(0.6 * uniform(&mut k), 0.6 * uniform(&mut k));
             let b = a + Vec2::new(uniform(&mut k), uniform(&mut k)) * 0.03;
-            let (lo, hi) = (Vec2::new(a.x.min(b.x), a.y.min(b.y)), Vec2::new(a.x.max(b.x), a.y.max(b.y)));
+            let (lo, hi) = (a.min(b), a.max(b));
             let dist = 0.05 * uniform(&mut k).abs();
             for (j, o) in scene.obstacles.iter().enumerate() {
                 if near.beyond(j as u32, lo, hi, dist) {

@@ -70,7 +70,7 @@ impl FreeSpace {
     /// Where to split the chord `a→b` (and on which obstacle) if it dips into an obstacle by
     /// more than the sagitta.
     fn deepest_dip(&self, a: Vec2, b: Vec2) -> Option<(Vec2, u32)> {
-        let (lo, hi) = (Vec2::new(a.x.min(b.x), a.y.min(b.y)), Vec2::new(a.x.max(b.x), a.y.max(b.y)));
+        let (lo, hi) = (a.min(b), a.max(b));
         let mut best = (-self.sagitta, None);
         for (i, shape) in self.shapes.iter().enumerate() {
             let (c, h) = match *shape {
