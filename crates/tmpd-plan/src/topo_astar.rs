@@ -6,7 +6,7 @@
 //! `W_hist + turns(p) − turns(start) + Σ cut crossings`, and the crossings are integer counts
 //! updated by sign tests.
 
-use crate::planner::{SpaceCache, check_capstan, check_tether_length, first_vertex_over_tether_limits};
+use crate::planner::{SleeveTethers, SpaceCache, check_capstan, check_tether_length, first_vertex_over_tether_limits};
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -34,12 +34,12 @@ pub struct TopoAstarConfig {
     /// give the same paths.
     pub veto: VetoMode,
     /// Tether length budget (`None`: none): the taut tether of history ∪ every prefix of the path
-    /// stays within it. A veto on the path found at the goal, not a pruning: the search goes on to
-    /// the next goal state when it fails, so it may miss a path that keeps within it.
+    /// stays within it. With the exact key, a pruning: every state's tether is checked as it is
+    /// expanded. With the winding key, a veto on the path found at the goal: the search goes on
+    /// to the next goal state when it fails, so it may miss a path that keeps within it.
     pub tether_length: Option<f64>,
     /// The capstan (snag) veto (`None`: none, the paper's): the taut tether slides
-    /// (`e^{μθ} < max_ratio`) at every vertex of the path. Checked like the length budget, on the
-    /// path found at the goal.
+    /// (`e^{μθ} < max_ratio`) at every vertex of the path. Checked like the length budget.
     pub capstan: Option<CapstanVeto>,
 }
 
@@ -136,6 +136,14 @@ impl Planner for TopoAstar {
             None => 0,
         };
         let mut states = vec![State { cell: (0, 0), parent: u32::MAX, g: 0.0, sleeve: root_sleeve, dead: false }];
+        // Under a length budget or a capstan veto with the exact key, one tether per sleeve (its
+        // robot anywhere in the sleeve's last triangle) gives every state's tether: a state is
+        // checked as it is expanded, and one that snags is never expanded.
+        let (limit, capstan) = (self.cfg.tether_length, self.cfg.capstan);
+        let mut tethers = match arena {
+            Some(_) => SleeveTethers::new(req, &mut self.space, root_sleeve, limit, capstan)?,
+            None => None,
+        };
         // With the exact key a state's tether is a function of its key (its point and class), so a
         // state that snags bans its key; with the rounded winding key only the state itself.
         let mut banned: std::collections::HashSet<StateKey> = std::collections::HashSet::new();
@@ -162,8 +170,16 @@ impl Planner for TopoAstar {
             if states[si as usize].dead {
                 continue;
             }
-            it += 1;
             let p = pos(cell);
+            let parent_state = states.get(parent as usize).map_or((cell, sleeve), |s| (s.cell, s.sleeve));
+            if let Some(t) = &mut tethers
+                && !t.within(sleeve, parent_state.1, pos(parent_state.0), p)?
+            {
+                states[si as usize].dead = true;
+                banned.insert((cell, Box::new([sleeve as i32])));
+                continue;
+            }
+            it += 1;
             let cr: Vec<i32> = crossings[si as usize * m..(si as usize + 1) * m].to_vec();
             if p.dist(req.goal) <= res * std::f64::consts::SQRT_2 && scene.segment_is_free(p, req.goal, r) {
                 let mut cg = cr.clone();
@@ -178,8 +194,8 @@ impl Planner for TopoAstar {
                     path.push(req.goal);
                     path.dedup();
                     // Over the length budget or snagged at some vertex: that state dies (the goal
-                    // itself is no state: this one is expanded like any other).
-                    let (limit, capstan) = (self.cfg.tether_length, self.cfg.capstan);
+                    // itself is no state: this one is expanded like any other). With a tether per
+                    // sleeve only the last move, to the goal, can fail here.
                     match first_vertex_over_tether_limits(req, &mut self.space, limit, capstan, &path)? {
                         None => {
                             let stats = PlanStats::search(clock.elapsed_s(), it, states.len());

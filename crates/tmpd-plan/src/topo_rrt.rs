@@ -12,9 +12,7 @@ use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopConditi
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 use tmpd_geom::Vec2;
-use tmpd_topo::{
-    CapstanVeto, DEFAULT_THRESHOLD, TetherState, Veto, VetoMode, add_segment_winding, slides, within_tether_length,
-};
+use tmpd_topo::{CapstanVeto, DEFAULT_THRESHOLD, TetherState, Veto, VetoMode, add_segment_winding, within_limits};
 
 /// Topo-RRT parameters; defaults from the paper and its code.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -132,7 +130,7 @@ impl Planner for TopoRrt {
                     continue;
                 }
                 let (limit, capstan) = (self.cfg.tether_length, self.cfg.capstan);
-                let within = |t: &TetherState| within_tether_length(limit, t.taut_length()) && slides(capstan, t);
+                let within = |t: &TetherState| within_limits(limit, capstan, t.length_and_wrap());
                 if let Some(t) = tethers.get(n) {
                     let mut t = t.clone();
                     t.extend(&[to])?;

@@ -25,9 +25,7 @@ use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 use std::sync::Arc;
 use tmpd_geom::{Vec2, polyline_length};
-use tmpd_topo::{
-    CapstanVeto, DEFAULT_THRESHOLD, TetherState, Veto, VetoMode, add_segment_winding, slides, within_tether_length,
-};
+use tmpd_topo::{CapstanVeto, DEFAULT_THRESHOLD, TetherState, Veto, VetoMode, add_segment_winding, within_limits};
 
 /// Topo-VG parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -271,7 +269,7 @@ impl TopoVg {
                         let mut t = t.clone();
                         for &p in &e.points {
                             t.extend(&[p])?;
-                            if !(within_tether_length(limit, t.taut_length()) && slides(capstan, &t)) {
+                            if !within_limits(limit, capstan, t.length_and_wrap()) {
                                 allowed = false;
                                 break;
                             }

@@ -77,10 +77,10 @@ fn the_topology_planners_keep_the_tether_sliding_under_the_capstan_veto() {
 #[test]
 fn topo_astar_gives_up_on_a_goal_every_path_to_which_snags() {
     // A post between start and goal, and a veto no wrap passes (e^{0.3θ} < 1.001: θ < 0.2°):
-    // every path found snags at some state, which dies with what follows it; the search must end
-    // exhausted, with no path and no timeout. (Here the winding veto alone bounds the classes, so
-    // the same count of expansions comes without the state-killing: this checks the outcome, not
-    // the saving, which showed on one seed-0 lifelong trial.)
+    // every state whose tether touches the post snags; the search must end exhausted, with no
+    // path and no timeout, having expanded only states that see the start past the post (each
+    // state's tether is checked as it is expanded: 2541 expansions when only the paths found at
+    // the goal were).
     let scene = Scene::new(Bounds::square(1.0), vec![Obstacle::circle(Vec2::new(0.0, 0.0), 0.2)]);
     let start = Vec2::new(-0.5, 0.0);
     let req = PlanRequest { scene: &scene, robot_radius: 0.05, start, goal: Vec2::new(0.5, 0.0), tether: None };
@@ -88,7 +88,19 @@ fn topo_astar_gives_up_on_a_goal_every_path_to_which_snags() {
     let mut p = TopoAstar::new(TopoAstarConfig { capstan: veto, resolution: 0.05, ..Default::default() });
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     match p.plan(&req, &StopCondition::time(120.0), &mut rng) {
-        Err(PlanError::SearchExhausted { expanded, .. }) => eprintln!("exhausted after {expanded} expansions"),
+        Err(PlanError::SearchExhausted { expanded, .. }) => {
+            // Lattice points clear for the robot whose straight tether to the start misses the
+            // post (shrunk by 0.01 for the polygons the tether is drawn round).
+            let clear = |x: Vec2| {
+                let t = ((x - start).dot(-start) / (x - start).dot(x - start)).clamp(0.0, 1.0);
+                (start + (x - start) * t).norm() >= 0.19
+            };
+            let seen = (-20..40)
+                .flat_map(|i| (-30..30).map(move |j| start + Vec2::new(i as f64, j as f64) * 0.05))
+                .filter(|&x| scene.point_is_free(x, 0.05) && clear(x))
+                .count();
+            assert!(expanded <= seen, "{expanded} expansions, {seen} states see the start");
+        }
         other => panic!("{other:?}"),
     }
 }

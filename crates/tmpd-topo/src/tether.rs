@@ -173,11 +173,35 @@ impl TetherState {
     /// scene order (issue 20): on a circle, the arc it wraps (the sum of its drawn bends there);
     /// at a box corner, the turn at the corner. The capstan equation's θ per obstacle.
     pub fn wrap_angles(&self) -> Vec<f64> {
-        let space = &*self.space;
-        let (mut ids, mut pts, mut on) = (Vec::new(), Vec::new(), Vec::new());
-        self.funnel.path_to(self.end(), &|v| space.vertex(v), &mut ids);
-        space.draw_tether_on(self.anchor(), &ids[1..], self.end(), &mut pts, &mut on);
-        let mut wrap = vec![0.0; space.centers().len()];
+        let (mut pts, mut on) = (Vec::new(), Vec::new());
+        self.draw_at(self.end(), &mut pts, &mut on);
+        self.wraps_of(&pts, &on)
+    }
+
+    /// The taut length and the total wrap angle (the capstan equation's θ), from one drawing of
+    /// the taut tether.
+    pub fn length_and_wrap(&self) -> (f64, f64) {
+        self.length_and_wrap_drawn(self.end())
+    }
+
+    /// [`TetherState::length_and_wrap`] as they would be with the robot at `x` instead of its
+    /// position, where `x` lies in the last triangle of the sleeve (so the class is the same);
+    /// `None` where it does not. A search over many points of one class (Topo-A*'s lattice
+    /// states) reads them from one tether.
+    pub fn length_and_wrap_at(&self, x: Vec2) -> Option<(f64, f64)> {
+        self.space.holds(*self.sleeve.last()?, x).then(|| self.length_and_wrap_drawn(x))
+    }
+
+    fn length_and_wrap_drawn(&self, x: Vec2) -> (f64, f64) {
+        let (mut pts, mut on) = (Vec::new(), Vec::new());
+        self.draw_at(x, &mut pts, &mut on);
+        // Summed per obstacle first, as `capstan_ratio` does: the same θ to the bit.
+        (polyline_length(&pts), self.wraps_of(&pts, &on).iter().sum())
+    }
+
+    /// Per obstacle, the angle a drawn tether (`pts`, the obstacle each bends on) turns on it.
+    fn wraps_of(&self, pts: &[Vec2], on: &[u32]) -> Vec<f64> {
+        let mut wrap = vec![0.0; self.space.centers().len()];
         for k in 1..pts.len().saturating_sub(1) {
             if let Some(w) = wrap.get_mut(on[k] as usize) {
                 let (a, b) = (pts[k] - pts[k - 1], pts[k + 1] - pts[k]);
@@ -185,6 +209,15 @@ impl TetherState {
             }
         }
         wrap
+    }
+
+    /// The drawn taut tether (and the obstacle each point bends on) with the robot at `x`, which
+    /// must lie in the sleeve's last triangle.
+    fn draw_at(&self, x: Vec2, pts: &mut Vec<Vec2>, on: &mut Vec<u32>) {
+        let space = &*self.space;
+        let mut ids = Vec::new();
+        self.funnel.path_to(x, &|v| space.vertex(v), &mut ids);
+        space.draw_tether_on(self.anchor(), &ids[1..], x, pts, on);
     }
 
     /// `e^{μθ}` with θ the total wrap angle ([`TetherState::wrap_angles`]): by the capstan
@@ -253,6 +286,13 @@ impl TetherState {
     }
 }
 
+/// Whether a tether of taut length and total wrap angle `(length, wrap)`
+/// ([`TetherState::length_and_wrap`]) keeps within a length budget and slides under a capstan
+/// veto (`None`: no such limit).
+pub fn within_limits(limit: Option<f64>, capstan: Option<CapstanVeto>, (length, wrap): (f64, f64)) -> bool {
+    within_tether_length(limit, length) && capstan.is_none_or(|c| c.allows_wrap(wrap))
+}
+
 /// Whether a taut tether of `length` keeps within a length budget (`None`: no budget). The budget
 /// allows rounding of 1e-9 relative, so a planner's path at the budget passes the benchmark's
 /// check of the same length.
@@ -282,7 +322,12 @@ impl Default for CapstanVeto {
 impl CapstanVeto {
     /// Whether `tether` slides: `e^{μθ} < max_ratio`.
     pub fn allows(&self, tether: &TetherState) -> bool {
-        tether.capstan_ratio(self.mu) < self.max_ratio
+        self.allows_wrap(tether.wrap_angles().iter().sum())
+    }
+
+    /// Whether a tether wrapping its obstacles by a total angle `wrap` (radians) slides.
+    pub fn allows_wrap(&self, wrap: f64) -> bool {
+        (self.mu * wrap).exp() < self.max_ratio
     }
 
     /// The first invalid field (`"mu"`, `"max_ratio"`), its value and what it must be; `None`

@@ -198,3 +198,37 @@ fn wrap_angles_are_the_arc_on_a_circle_and_the_turn_at_a_box_corner() {
     let got = t.wrap_angles();
     assert!((got[0] - want).abs() < 1e-3, "{} vs {want}", got[0]);
 }
+
+#[test]
+fn the_tether_read_at_a_point_of_its_last_triangle_is_the_tether_moved_there() {
+    // Round a post, then small moves from the robot: where the move stays in the sleeve's last
+    // triangle, reading the tether there gives the moved tether's length and wrap; elsewhere, none.
+    let space = Arc::new(FreeSpace::new(&one_circle()).unwrap());
+    let t = TetherState::from_path(space, &arc(0.5, PI, 0.2, 60)).unwrap();
+    let (mut inside, mut outside) = (0, 0);
+    for i in 0..64 {
+        let a = i as f64 * TAU / 64.0;
+        for r in [0.002, 0.01, 0.05, 0.15, 0.4] {
+            let x = t.end() + Vec2::new(a.cos(), a.sin()) * r;
+            let mut moved = t.clone();
+            if moved.extend(&[x]).is_err() {
+                continue; // into the post
+            }
+            let same_triangle = moved.homotopy_key().0.last() == t.homotopy_key().0.last();
+            match t.length_and_wrap_at(x) {
+                Some((length, wrap)) => {
+                    assert!(same_triangle, "{x:?} is read though it leaves the last triangle");
+                    assert!((length - moved.taut_length()).abs() < 1e-12, "{x:?}: {length}");
+                    let want: f64 = moved.wrap_angles().iter().sum();
+                    assert!((wrap - want).abs() < 1e-12, "{x:?}: {wrap} vs {want}");
+                    inside += 1;
+                }
+                None => {
+                    assert!(!same_triangle, "{x:?} is in the last triangle but not read");
+                    outside += 1;
+                }
+            }
+        }
+    }
+    assert!(inside > 0 && outside > 0, "{inside} inside, {outside} outside");
+}

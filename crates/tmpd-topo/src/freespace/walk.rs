@@ -47,6 +47,13 @@ impl FreeSpace {
         }
     }
 
+    /// Whether triangle `t` holds `p` (by the edge tie rule, as [`FreeSpace::locate`] and the walk
+    /// decide).
+    pub(crate) fn holds(&self, t: u32, p: Vec2) -> bool {
+        let v = self.triangle(t);
+        (0..3).all(|i| self.left_of(v[i], v[(i + 1) % 3], p))
+    }
+
     /// Walks the segment `p→q` starting in triangle `t` (which contains `p`), calling `cross(from,
     /// to, edge)` for every edge crossed; returns the triangle containing `q`.
     pub(crate) fn walk(
