@@ -115,66 +115,6 @@ pub(crate) fn first_vertex_over_tether_limits(
     Ok(None)
 }
 
-/// The length budget and the capstan veto over a branching search's tethers, one per sleeve
-/// ([`SleeveArena`](tmpd_topo::SleeveArena) id): states of one exact class from one root have
-/// the same taut tether but for its last piece, to the state's point in the sleeve's last
-/// triangle, so a state costs a reading of its sleeve's tether and a new sleeve one copy of its
-/// parent's, however many states share it.
-pub(crate) struct SleeveTethers {
-    tethers: Vec<Option<TetherState>>,
-    limit: Option<f64>,
-    capstan: Option<CapstanVeto>,
-}
-
-impl SleeveTethers {
-    /// The request's tether as that of the root sleeve, `None` without a budget or a capstan veto
-    /// (nothing to check).
-    pub fn new(
-        req: &PlanRequest,
-        space: &mut SpaceCache,
-        root: u32,
-        limit: Option<f64>,
-        capstan: Option<CapstanVeto>,
-    ) -> Result<Option<Self>, PlanError> {
-        if limit.is_none() && capstan.is_none() {
-            return Ok(None);
-        }
-        let mut tethers = vec![None; root as usize + 1];
-        tethers[root as usize] = Some(space.search_tether(req)?);
-        Ok(Some(Self { tethers, limit, capstan }))
-    }
-
-    /// Whether the tether of a state at `x` in sleeve `sleeve`, reached by a straight move from
-    /// `from` in sleeve `parent` (whose tether is known: it was checked), keeps within the budget
-    /// and slides.
-    pub fn within(&mut self, sleeve: u32, parent: u32, from: Vec2, x: Vec2) -> Result<bool, PlanError> {
-        let (s, ps) = (sleeve as usize, parent as usize);
-        if self.tethers.len() <= s {
-            self.tethers.resize(s + 1, None);
-        }
-        let t = match self.tethers[s].take() {
-            Some(t) => t,
-            None => {
-                let known = self.tethers[ps].as_ref().expect("a checked state's sleeve has a tether");
-                let mut t = known.search_copy();
-                t.extend(&[from, x])?;
-                t
-            }
-        };
-        let t = self.tethers[s].insert(t);
-        let (length, wrap) = match t.length_and_wrap_at(x) {
-            Some(lw) => lw,
-            // `x` is in the sleeve's last triangle by construction; were it not, the moved copy.
-            None => {
-                let mut c = t.search_copy();
-                c.extend(&[x])?;
-                (c.taut_length(), c.wrap_angles().iter().sum())
-            }
-        };
-        Ok(within_limits(self.limit, self.capstan, (length, wrap)))
-    }
-}
-
 /// The triangulated free space of the last scene a planner saw, rebuilt when the scene changes.
 #[derive(Debug, Default)]
 pub(crate) struct SpaceCache(Option<(Scene, Arc<FreeSpace>)>);

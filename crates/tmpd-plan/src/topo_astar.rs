@@ -6,7 +6,7 @@
 //! `W_hist + turns(p) − turns(start) + Σ cut crossings`, and the crossings are integer counts
 //! updated by sign tests.
 
-use crate::planner::{SleeveTethers, SpaceCache, check_capstan, check_tether_length, first_vertex_over_tether_limits};
+use crate::planner::{SpaceCache, check_capstan, check_tether_length, first_vertex_over_tether_limits};
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -14,7 +14,8 @@ use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 use tmpd_geom::Vec2;
 use tmpd_topo::{
-    CapstanVeto, ClassKey, DEFAULT_THRESHOLD, SleeveArena, Veto, VetoMode, angle_turns, cut_crossing, winding_cell,
+    CapstanVeto, ClassKey, DEFAULT_THRESHOLD, SleeveArena, TetherState, Veto, VetoMode, angle_turns, cut_crossing,
+    winding_cell, within_limits,
 };
 
 /// Topo-A* parameters.
@@ -98,6 +99,66 @@ fn chain(states: &[State], si: u32) -> Vec<u32> {
     ids
 }
 
+/// The length budget and the capstan veto over a branching search's tethers, one per sleeve
+/// ([`SleeveArena`](tmpd_topo::SleeveArena) id): states of one exact class from one root have
+/// the same taut tether but for its last piece, to the state's point in the sleeve's last
+/// triangle, so a state costs a reading of its sleeve's tether and a new sleeve one copy of its
+/// parent's, however many states share it.
+struct SleeveTethers {
+    tethers: Vec<Option<TetherState>>,
+    limit: Option<f64>,
+    capstan: Option<CapstanVeto>,
+}
+
+impl SleeveTethers {
+    /// The request's tether as that of the root sleeve, `None` without a budget or a capstan veto
+    /// (nothing to check).
+    fn new(
+        req: &PlanRequest,
+        space: &mut SpaceCache,
+        root: u32,
+        limit: Option<f64>,
+        capstan: Option<CapstanVeto>,
+    ) -> Result<Option<Self>, PlanError> {
+        if limit.is_none() && capstan.is_none() {
+            return Ok(None);
+        }
+        let mut tethers = vec![None; root as usize + 1];
+        tethers[root as usize] = Some(space.search_tether(req)?);
+        Ok(Some(Self { tethers, limit, capstan }))
+    }
+
+    /// Whether the tether of a state at `x` in sleeve `sleeve`, reached by a straight move from
+    /// `from` in sleeve `parent` (whose tether is known: it was checked), keeps within the budget
+    /// and slides.
+    fn within(&mut self, sleeve: u32, parent: u32, from: Vec2, x: Vec2) -> Result<bool, PlanError> {
+        let (s, ps) = (sleeve as usize, parent as usize);
+        if self.tethers.len() <= s {
+            self.tethers.resize(s + 1, None);
+        }
+        let t = match self.tethers[s].take() {
+            Some(t) => t,
+            None => {
+                let known = self.tethers[ps].as_ref().expect("a checked state's sleeve has a tether");
+                let mut t = known.search_copy();
+                t.extend(&[from, x])?;
+                t
+            }
+        };
+        let t = self.tethers[s].insert(t);
+        let (length, wrap) = match t.length_and_wrap_at(x) {
+            Some(lw) => lw,
+            // `x` is in the sleeve's last triangle by construction; were it not, the moved copy.
+            None => {
+                let mut c = t.search_copy();
+                c.extend(&[x])?;
+                c.length_and_wrap()
+            }
+        };
+        Ok(within_limits(self.limit, self.capstan, (length, wrap)))
+    }
+}
+
 impl Planner for TopoAstar {
     fn name(&self) -> &'static str {
         "topo-astar"
@@ -171,9 +232,10 @@ impl Planner for TopoAstar {
                 continue;
             }
             let p = pos(cell);
-            let parent_state = states.get(parent as usize).map_or((cell, sleeve), |s| (s.cell, s.sleeve));
+            // The move that made this state (none for the root).
+            let (from_cell, from_sleeve) = states.get(parent as usize).map_or((cell, sleeve), |s| (s.cell, s.sleeve));
             if let Some(t) = &mut tethers
-                && !t.within(sleeve, parent_state.1, pos(parent_state.0), p)?
+                && !t.within(sleeve, from_sleeve, pos(from_cell), p)?
             {
                 states[si as usize].dead = true;
                 banned.insert((cell, Box::new([sleeve as i32])));
@@ -195,8 +257,16 @@ impl Planner for TopoAstar {
                     path.dedup();
                     // Over the length budget or snagged at some vertex: that state dies (the goal
                     // itself is no state: this one is expanded like any other). With a tether per
-                    // sleeve only the last move, to the goal, can fail here.
-                    match first_vertex_over_tether_limits(req, &mut self.space, limit, capstan, &path)? {
+                    // sleeve every state of the path passed as it was expanded: only the move to
+                    // the goal is left to check.
+                    let over = match (&mut tethers, &mut arena) {
+                        (Some(t), Some(a)) => {
+                            let goal_sleeve = a.step(sleeve, p, req.goal)?;
+                            (!t.within(goal_sleeve, sleeve, p, req.goal)?).then_some(ids.len())
+                        }
+                        _ => first_vertex_over_tether_limits(req, &mut self.space, limit, capstan, &path)?,
+                    };
+                    match over {
                         None => {
                             let stats = PlanStats::search(clock.elapsed_s(), it, states.len());
                             return Ok(PlanOutcome { path, stats, tangle_free: Some(true) });
