@@ -22,7 +22,7 @@ layer of one forward (from the layer shapes, with hooks); a training step counts
 transposed convolution is counted at its useful MACs (tmpd computes it as a convolution of the
 zero-stuffed input, which does twice that). The same FLOP count is used for both implementations.
 
-    python3 bench/peers/torch_unet.py [--no-ours] [--json OUT] [--forward-runs 30] [--train-runs 11]
+    python3 bench/peers/torch_unet.py [--no-ours] [--json OUT] [--forward-runs 30] [--train-runs 11] [--rounds 5]
     python3 bench/peers/torch_unet.py --weights models/dense2d.safetensors
 """
 
@@ -365,6 +365,8 @@ def main():
                          "into the PyTorch network with the same names and shapes, and exit")
     ap.add_argument("--omp-passive", action="store_true",
                     help="OMP_WAIT_POLICY=PASSIVE for PyTorch (fairer when the machine is not idle)")
+    ap.add_argument("--rounds", type=int, default=1,
+                    help="time both sides this many times, alternating which goes first; report medians")
     ap.add_argument("--peak-ghz", type=float, help="clock for the FP32 peak (default: from lscpu)")
     args = ap.parse_args()
 
@@ -383,11 +385,39 @@ def main():
           f"({torch.backends.cpu.get_cpu_capability()})", file=sys.stderr)
     print(f"FP32 peak assumption: {peak_desc}", file=sys.stderr)
 
-    # Ours first: its build then does not overlap PyTorch's timing.
-    ours = time_ours(args.forward_runs, args.train_runs) if args.ours else None
-    if ours is not None and ours.get("params") != OURS_PARAMS:
-        sys.exit(f"tmpd's network reports {ours.get('params')} parameters, expected {OURS_PARAMS}")
-    net, theirs = time_torch(args.forward_runs, args.train_runs)
+    # Rounds alternate which side runs first (this shared machine's speed drifts by up to 3x
+    # within minutes): the ratio of each round compares two timings minutes apart at most, and
+    # the tables report medians over the rounds. A round's first `cargo run` also builds ours.
+    rounds = []
+    for r in range(max(args.rounds, 1)):
+        if args.rounds > 1:
+            print(f"round {r + 1} of {args.rounds}", file=sys.stderr, flush=True)
+        ours = None
+        if args.ours and r % 2 == 0:
+            ours = time_ours(args.forward_runs, args.train_runs)
+        net, theirs = time_torch(args.forward_runs, args.train_runs)
+        if args.ours and r % 2 == 1:
+            ours = time_ours(args.forward_runs, args.train_runs)
+        if ours is not None and ours.get("params") != OURS_PARAMS:
+            sys.exit(f"tmpd's network reports {ours.get('params')} parameters, expected {OURS_PARAMS}")
+        rounds.append((ours, theirs))
+    keys = ["forward_b50_ms", "forward_b70_ms", "train_b128_ms", "fwd_bwd_b128_ms"]
+    theirs = {k: statistics.median(t[k] for _, t in rounds) for k in keys}
+    ours = None
+    if args.ours:
+        ours = {k: statistics.median(o[k] for o, _ in rounds) for k in keys}
+        peaks = [o["fma_peak_gflops"] for o, _ in rounds if o.get("fma_peak_gflops")]
+        if peaks:
+            ours["fma_peak_gflops"], ours["fma_isa"] = max(peaks), rounds[0][0].get("fma_isa")
+        ratios = {k: statistics.median(t[k] / o[k] for o, t in rounds) for k in keys}
+    if ours is not None and ours.get("fma_peak_gflops") and not args.peak_ghz:
+        # The nominal formula overstates CPUs that split 512-bit FMAs in two (AMD Zen 4): use
+        # the peak measured by FMA chains on the same threads, next to the formula's figure.
+        peak, peak_desc = ours["fma_peak_gflops"], (
+            f"measured: {THREADS} threads of independent {ours.get('fma_isa', '?')} FMA chains, the "
+            f"best of {len(rounds)} round(s) = {ours['fma_peak_gflops']:.1f} GFLOP/s (the nominal "
+            f"formula: {peak_desc})")
+        print(f"FP32 peak used: {peak_desc}", file=sys.stderr)
 
     cols = [
         ("forward B=50", "forward_b50_ms", forward_flops(net, 50)),
@@ -405,8 +435,12 @@ def main():
     add("PyTorch", theirs)
     if ours is not None:
         add("tmpd", ours)
-        rows.append(("ratio PyTorch / tmpd (≥ 1.0: ours faster)",
-                     [f"{theirs[k] / ours[k]:.2f}×" for _, k, _ in cols]))
+        if len(rounds) > 1:
+            for i, (o, t) in enumerate(rounds):
+                rows.append((f"round {i + 1}: PyTorch / tmpd ms",
+                             [f"{t[k]:.1f} / {o[k]:.1f} = {t[k] / o[k]:.2f}×" for _, k, _ in cols]))
+        rows.append(("ratio PyTorch / tmpd (≥ 1.0: ours faster)" + (", median of the rounds' ratios" if len(rounds) > 1 else ""),
+                     [f"{ratios[k]:.2f}×" for _, k, _ in cols]))
 
     print()
     print("| | " + " | ".join(c for c, _, _ in cols) + " |")
@@ -416,7 +450,7 @@ def main():
     print()
     omp = os.environ.get("OMP_WAIT_POLICY", "default")
     print(f"2 threads each (PyTorch OMP_WAIT_POLICY: {omp}); medians of {args.forward_runs} forwards / {args.train_runs} training steps "
-          f"after warm-up. train step = noising + forward + loss + backward + clip + Adam + EMA; "
+          f"after warm-up{f', then medians over {len(rounds)} rounds (alternating which side runs first)' if len(rounds) > 1 else ''}. train step = noising + forward + loss + backward + clip + Adam + EMA; "
           f"fwd + bwd = forward + backward only (tmpd's `network` bench). FLOPs: 2 x MACs of "
           f"conv/linear layers, training = 3 x forward. Peak: {peak_desc}.")
 
@@ -431,7 +465,8 @@ def main():
             "flops": {k: f for _, k, f in cols},
             "pytorch": theirs,
             "tmpd": ours,
-            "ratio_pytorch_over_tmpd": {k: theirs[k] / ours[k] for _, k, _ in cols} if ours else None,
+            "ratio_pytorch_over_tmpd": ratios if ours else None,
+            "rounds": [{"pytorch": t, "tmpd": o} for o, t in rounds],
         }
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
 

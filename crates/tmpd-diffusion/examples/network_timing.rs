@@ -5,7 +5,12 @@
 //!   graph (`TemporalUnet::forward` on the weights as plain tensors);
 //! - the training step at B = 128: `Trainer::train_step` (noising with inpainting, forward, loss,
 //!   backward, gradient-norm clip, Adam, EMA update);
-//! - forward + backward alone at B = 128 (what the `network` bench calls a training step).
+//! - forward + backward alone at B = 128 (what the `network` bench calls a training step);
+//! - the machine's measured FP32 peak: independent FMA chains in registers on every thread at once,
+//!   on the widest vectors the CPU runs, the best of rounds before and after the timings
+//!   (`fma_peak_gflops`). The nominal formula (cores × FMA units
+//!   × lanes × 2 × clock) overstates CPUs that split 512-bit FMAs into two 256-bit halves (AMD
+//!   Zen 4: half the formula's AVX-512 figure).
 //!
 //! Medians after warm-up, on `RAYON_NUM_THREADS` threads (2 when unset):
 //! `CANDLE_NUM_THREADS=1 cargo run --release -p tmpd-diffusion --example network_timing [-- --forward-runs 30
@@ -43,6 +48,8 @@ fn main() -> Result<()> {
     let threads = std::env::var("RAYON_NUM_THREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(2usize);
     rayon::ThreadPoolBuilder::new().num_threads(threads).build_global().map_err(candle_core::Error::wrap)?;
     let (forward_runs, train_runs) = (arg("--forward-runs", 30), arg("--train-runs", 11));
+    // The peak before and after the timings (the best of both): this machine's speed drifts.
+    let peak_before = fma_peak(threads);
     let dev = Device::Cpu;
     let cfg = UnetConfig::default();
 
@@ -81,7 +88,11 @@ fn main() -> Result<()> {
     let t = Tensor::from_vec((0..128u32).map(|i| i % 25).collect(), 128, &dev)?;
     let fwd_bwd_b128_ms = median_ms(2, train_runs, || net.forward(&x, &t)?.sqr()?.mean_all()?.backward().map(|_| ()))?;
 
+    let peak_after = fma_peak(threads);
+    let (fma_peak_gflops, fma_isa) = if peak_after.0 > peak_before.0 { peak_after } else { peak_before };
     let out = serde_json::json!({
+        "fma_peak_gflops": fma_peak_gflops,
+        "fma_isa": fma_isa,
         "threads": threads,
         "params": params,
         "forward_runs": forward_runs,
@@ -95,4 +106,86 @@ fn main() -> Result<()> {
     });
     println!("{out}");
     Ok(())
+}
+
+/// FP32 GFLOP/s of 24 independent FMA chains per thread on `threads` threads started together
+/// (a barrier), best of five rounds of ~0.2 s; and the instruction set used.
+fn fma_peak(threads: usize) -> (f64, &'static str) {
+    let iters = 20_000_000usize;
+    let mut best = (0f64, "none");
+    for _ in 0..5 {
+        let barrier = std::sync::Barrier::new(threads);
+        let res: Vec<(f64, &'static str, f64)> = std::thread::scope(|s| {
+            let handles: Vec<_> = (0..threads)
+                .map(|_| {
+                    s.spawn(|| {
+                        barrier.wait();
+                        let t0 = Instant::now();
+                        let (flops, isa) = fma_chains(iters);
+                        (flops, isa, t0.elapsed().as_secs_f64())
+                    })
+                })
+                .collect();
+            handles.into_iter().filter_map(|h| h.join().ok()).collect()
+        });
+        let secs = res.iter().map(|r| r.2).fold(0f64, f64::max);
+        let gflops = res.iter().map(|r| r.0).sum::<f64>() / secs / 1e9;
+        if gflops > best.0 {
+            best = (gflops, res.first().map_or("none", |r| r.1));
+        }
+    }
+    best
+}
+
+/// The flops of `iters` rounds of 24 independent FMAs (and the instruction set used).
+#[allow(unsafe_code)]
+fn fma_chains(iters: usize) -> (f64, &'static str) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        #[target_feature(enable = "avx512f")]
+        fn wide(iters: usize) -> f32 {
+            let (m, c) = (_mm512_set1_ps(0.999_999), _mm512_set1_ps(1e-7));
+            let mut a = [_mm512_set1_ps(1.0); 24];
+            for _ in 0..iters {
+                for v in a.iter_mut() {
+                    *v = _mm512_fmadd_ps(*v, m, c);
+                }
+            }
+            a.iter().map(|v| _mm512_reduce_add_ps(*v)).sum()
+        }
+        #[target_feature(enable = "avx2,fma")]
+        fn mid(iters: usize) -> f32 {
+            let (m, c) = (_mm256_set1_ps(0.999_999), _mm256_set1_ps(1e-7));
+            let mut a = [_mm256_set1_ps(1.0); 12];
+            for _ in 0..iters {
+                for v in a.iter_mut() {
+                    *v = _mm256_fmadd_ps(*v, m, c);
+                }
+            }
+            let mut out = [0f32; 8];
+            let s = a.iter().fold(_mm256_setzero_ps(), |s, v| _mm256_add_ps(s, *v));
+            // SAFETY: `out` holds 8 floats.
+            unsafe { _mm256_storeu_ps(out.as_mut_ptr(), s) };
+            out.iter().sum()
+        }
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F.
+            std::hint::black_box(unsafe { wide(iters) });
+            return ((iters * 24 * 16 * 2) as f64, "AVX-512");
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU has AVX2 and FMA.
+            std::hint::black_box(unsafe { mid(iters) });
+            return ((iters * 12 * 8 * 2) as f64, "AVX2+FMA");
+        }
+    }
+    let mut a = [1f32; 8];
+    for _ in 0..iters {
+        for v in a.iter_mut() {
+            *v = v.mul_add(0.999_999, 1e-7);
+        }
+    }
+    std::hint::black_box(a);
+    ((iters * 8 * 2) as f64, "scalar")
 }

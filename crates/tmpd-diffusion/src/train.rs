@@ -358,24 +358,40 @@ impl Trainer {
         let (c1, c2) = (1.0 - b1.powi(self.adam.t as i32), 1.0 - b2.powi(self.adam.t as i32));
         let (lr, ema) = (self.cfg.lr as f32, self.cfg.ema as f32);
         let emas = named(&self.ema)?;
-        for (((name, v), g), (_, ev)) in vars.iter().zip(&gs).zip(&emas) {
-            let (mut p, mut pe) = (flat(v.as_tensor())?, flat(ev.as_tensor())?);
-            if let Some(g) = g {
-                let (mut m, mut s) = (flat(&self.adam.m[name])?, flat(&self.adam.v[name])?);
-                for i in 0..p.len() {
-                    let gi = g[i] * scale;
-                    m[i] = b1 * m[i] + (1.0 - b1) * gi;
-                    s[i] = b2 * s[i] + (1.0 - b2) * gi * gi;
-                    p[i] -= lr * (m[i] / c1) / ((s[i] / c2).sqrt() + e);
+        // Each parameter tensor's update is independent of the others': spread over the threads.
+        let adam = &self.adam;
+        type Moments = Option<(Vec<f32>, Vec<f32>)>;
+        let updates: Vec<(String, Moments)> = vars
+            .par_iter()
+            .zip(&gs)
+            .zip(&emas)
+            .map(|(((name, v), g), (_, ev))| -> candle_core::Result<_> {
+                let (mut p, mut pe) = (flat(v.as_tensor())?, flat(ev.as_tensor())?);
+                let mut moments = None;
+                if let Some(g) = g {
+                    let (mut m, mut s) = (flat(&adam.m[name])?, flat(&adam.v[name])?);
+                    for (((p, m), s), &g) in p.iter_mut().zip(&mut m).zip(&mut s).zip(g) {
+                        let gi = g * scale;
+                        *m = b1 * *m + (1.0 - b1) * gi;
+                        *s = b2 * *s + (1.0 - b2) * gi * gi;
+                        *p -= lr * (*m / c1) / ((*s / c2).sqrt() + e);
+                    }
+                    moments = Some((m, s));
                 }
-                self.adam.m.insert(name.clone(), Tensor::from_vec(m, v.dims(), &self.device)?);
-                self.adam.v.insert(name.clone(), Tensor::from_vec(s, v.dims(), &self.device)?);
+                for (x, &y) in pe.iter_mut().zip(&p) {
+                    *x = ema * *x + (1.0 - ema) * y;
+                }
+                v.set(&Tensor::from_vec(p, v.dims(), &self.device)?)?;
+                ev.set(&Tensor::from_vec(pe, v.dims(), &self.device)?)?;
+                Ok((name.clone(), moments))
+            })
+            .collect::<candle_core::Result<_>>()?;
+        for (name, moments) in updates {
+            if let Some((m, s)) = moments {
+                let dims = self.adam.m[&name].dims().to_vec();
+                self.adam.m.insert(name.clone(), Tensor::from_vec(m, dims.as_slice(), &self.device)?);
+                self.adam.v.insert(name, Tensor::from_vec(s, dims.as_slice(), &self.device)?);
             }
-            for (x, &y) in pe.iter_mut().zip(&p) {
-                *x = ema * *x + (1.0 - ema) * y;
-            }
-            v.set(&Tensor::from_vec(p, v.dims(), &self.device)?)?;
-            ev.set(&Tensor::from_vec(pe, v.dims(), &self.device)?)?;
         }
         self.step += 1;
         Ok(loss)

@@ -105,6 +105,32 @@ fn conv1d_matches_candle() {
     }
 }
 
+/// The direct kernels (AVX-512 and AVX2, lengths a multiple of 16; elsewhere the same call runs
+/// the GEMM paths): every tap count, partial tiles of outputs (3, 9) and positions (B·L not a multiple of
+/// 96), and a single input channel, on all threads and on one.
+#[test]
+fn conv1d_direct_matches_candle_in_values_and_gradients() {
+    for path in [ConvPath::Direct, ConvPath::DirectAvx2] {
+        kernels::force_conv_path(path);
+        conv1d_direct_matches_candle();
+    }
+    kernels::force_conv_path(ConvPath::Auto);
+}
+
+fn conv1d_direct_matches_candle() {
+    for (case, &(b, cin, cout, l)) in [(1, 2, 4, 16), (3, 5, 9, 32), (7, 1, 3, 48), (2, 6, 8, 64)].iter().enumerate() {
+        for k in [1, 3, 5, 7] {
+            let geom = ConvGeom::new(1, (k - 1) / 2);
+            let seed = (10 * case + k) as u64;
+            let args = [randn(&[cin, b, l], seed), randn(&[cout, cin, k], 100 + seed), randn(&[cout], 200 + seed)];
+            let fast = |a: &[Tensor]| kernels::conv1d(&a[0], &a[1], &a[2], geom);
+            let reference = |a: &[Tensor]| kernels::conv1d_reference(&a[0], &a[1], &a[2], geom);
+            agree(&args, &fast, &reference, &[0, 1, 2]);
+            kernels::serial(|| agree(&args, &fast, &reference, &[0, 1, 2]));
+        }
+    }
+}
+
 #[test]
 fn conv1d_gradients_match_finite_differences() {
     for path in [ConvPath::Im2col, ConvPath::Shifted] {

@@ -50,7 +50,7 @@ fn train_save_load_and_sample() {
     let mut losses = Vec::new();
     while !tr.should_stop() {
         losses.push(tr.train_step().unwrap());
-        if tr.step % 40 == 0 {
+        if tr.step.is_multiple_of(40) {
             let v = tr.validate().unwrap();
             assert!(v.is_finite());
             tr.record_validation(v);

@@ -256,10 +256,10 @@ impl Scene {
             points.windows(2).map(|w| (w[0], w[1])).collect()
         };
         for (segment, (a, b)) in segments.into_iter().enumerate() {
-            if let (d, Some(obstacle)) = self.segment_sdf(a, b, radius) {
-                if d < -tolerance {
-                    return Err(GeomError::Collision { segment, obstacle, clearance: d });
-                }
+            if let (d, Some(obstacle)) = self.segment_sdf(a, b, radius)
+                && d < -tolerance
+            {
+                return Err(GeomError::Collision { segment, obstacle, clearance: d });
             }
         }
         Ok(())

@@ -122,10 +122,10 @@ pub(crate) struct SpaceCache(Option<(Scene, Arc<FreeSpace>)>);
 impl SpaceCache {
     /// The free space of `scene`.
     pub fn get(&mut self, scene: &Scene) -> Result<Arc<FreeSpace>, PlanError> {
-        if let Some((s, space)) = &self.0 {
-            if s == scene {
-                return Ok(space.clone());
-            }
+        if let Some((s, space)) = &self.0
+            && s == scene
+        {
+            return Ok(space.clone());
         }
         let space = Arc::new(FreeSpace::new(scene)?);
         self.0 = Some((scene.clone(), space.clone()));
@@ -190,7 +190,7 @@ impl StopClock {
     /// Whether the search must stop at iteration `it` (time is read every 64 iterations: for
     /// loops whose iterations take microseconds).
     pub fn should_stop(&self, it: usize) -> bool {
-        self.cond.max_iterations.is_some_and(|n| it >= n) || (it % 64 == 0 && self.time_is_up())
+        self.cond.max_iterations.is_some_and(|n| it >= n) || (it.is_multiple_of(64) && self.time_is_up())
     }
     /// Whether the search must stop after `it` iterations, reading the time every call (for
     /// iterations that take milliseconds or more, such as a diffusion batch).

@@ -95,7 +95,7 @@ fn released<T: Send>(py: Python<'_>, f: impl FnOnce() -> PyResult<T> + Send) -> 
 
 /// Points from little-endian f64 pairs; `field` names them in errors.
 fn points(field: &str, bytes: &[u8]) -> PyResult<Vec<Vec2>> {
-    if bytes.len() % 16 != 0 {
+    if !bytes.len().is_multiple_of(16) {
         return Err(invalid(format!("{field}: expected (n, 2) float64 points")));
     }
     let f = |c: &[u8]| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]));

@@ -5,7 +5,7 @@
 //! `in_dilation = 2` convolves the zero-stuffed input (`x[i]` at `2i`, zeros between) without
 //! materialising the zeros: the upsampling (transposed) convolution.
 
-use super::{Acc, Mat, gemm_into, gemm_serial, input_slice, min_len, sum_over_chunks};
+use super::{Acc, Mat, conv1d_direct, gemm_into, gemm_serial, input_slice, min_len, sum_over_chunks};
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 use rayon::prelude::*;
 
@@ -18,6 +18,10 @@ pub enum ConvPath {
     Im2col,
     /// K shifted GEMMs with boundary corrections.
     Shifted,
+    /// The direct SIMD kernels where they apply (`conv1d_direct`), else by layer shape.
+    Direct,
+    /// As `Direct`, on 8-lane AVX2 vectors even where AVX-512 is there (for tests).
+    DirectAvx2,
 }
 
 /// Stride, zero padding and input dilation of a convolution.
@@ -50,7 +54,7 @@ impl ConvGeom {
         // Output lo reads dilated position e = lo·s + kk − p; real samples at e = i·d, 0 ≤ i < l.
         let Some(first) = (0..lout).find(|&lo| {
             let e = lo * s + kk;
-            e >= p && (e - p) % d == 0 && (e - p) / d < l
+            e >= p && (e - p).is_multiple_of(d) && (e - p) / d < l
         }) else {
             return (0, 1, 0, 1, 0);
         };
@@ -68,11 +72,11 @@ fn gcd(a: usize, b: usize) -> usize {
 
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Dims {
-    b: usize,
-    cin: usize,
-    l: usize,
-    cout: usize,
-    k: usize,
+    pub(super) b: usize,
+    pub(super) cin: usize,
+    pub(super) l: usize,
+    pub(super) cout: usize,
+    pub(super) k: usize,
     lout: usize,
 }
 
@@ -108,11 +112,18 @@ impl Dims {
         // Measured (examples/conv_paths.rs): the shifted GEMMs win on long, narrow layers; on
         // short ones the boundary corrections outweigh the saved im2col.
         let wins = match super::conv_path() {
-            ConvPath::Auto => self.l >= 32,
+            ConvPath::Auto | ConvPath::Direct | ConvPath::DirectAvx2 => self.l >= 32,
             ConvPath::Im2col => false,
             ConvPath::Shifted => true,
         };
         (same && wins).then_some(g.padding)
+    }
+
+    /// The padding of a stride-1 "same" convolution that the direct kernels take.
+    fn direct_padding(&self, g: &ConvGeom) -> Option<usize> {
+        let same = g.stride == 1 && g.in_dilation == 1 && self.k == 2 * g.padding + 1;
+        let wanted = matches!(super::conv_path(), ConvPath::Auto | ConvPath::Direct | ConvPath::DirectAvx2);
+        (same && wanted && conv1d_direct::applies(self, g.padding)).then_some(g.padding)
     }
 }
 
@@ -270,9 +281,12 @@ fn with_im2col<R>(x: &[f32], d: Dims, g: &ConvGeom, f: impl FnOnce(&[f32]) -> R)
 
 /// `y [Cout, B·Lout] += W [Cout, Cin·K] · cols(x)` on raw slices (`y` holds the bias, or whatever
 /// the caller adds the convolution to): the forward of [`Conv1d`] and of the inference network.
-pub(crate) fn forward_into(x: &[f32], w: &[f32], y: &mut [f32], d: Dims, g: &ConvGeom) {
+/// `packed` is `w` as [`pack_weights`] lays it out, for callers whose weights stay fixed.
+pub(crate) fn forward_into(x: &[f32], w: &[f32], packed: Option<&[f32]>, y: &mut [f32], d: Dims, g: &ConvGeom) {
     let n = d.n();
-    if let Some(p) = d.same_padding(g) {
+    if let Some(p) = d.direct_padding(g) {
+        conv1d_direct::forward(x, w, packed, y, d, p);
+    } else if let Some(p) = d.same_padding(g) {
         shifted::forward(x, w, y, d, p);
     } else {
         with_im2col(x, d, g, |cols| {
@@ -280,6 +294,11 @@ pub(crate) fn forward_into(x: &[f32], w: &[f32], y: &mut [f32], d: Dims, g: &Con
             gemm_into(d.cout, n, ck, y, (0, n, 1), Acc::Add, Mat::new(w, 0, ck, 1), Mat::new(cols, 0, n, 1));
         });
     }
+}
+
+/// `w [Cout, Cin, K]` laid out for the direct kernels' forward (see [`forward_into`]).
+pub(crate) fn pack_weights(w: &[f32], cout: usize, cin: usize, k: usize) -> Vec<f32> {
+    conv1d_direct::pack_forward(w, cout, cin, k)
 }
 
 /// `conv1d(x [Cin, B, L], w [Cout, Cin, K], bias [Cout]) → [Cout, B, Lout]`.
@@ -303,7 +322,7 @@ impl CustomOp3 for Conv1d {
         let (x, w, bias) = (input_slice(sx, lx)?, input_slice(sw, lw)?, input_slice(sb, lb)?);
         let mut y = vec![0f32; d.out_len()];
         y.par_chunks_mut(d.n()).with_min_len(min_len(d.cout)).zip(bias).for_each(|(row, &v)| row.fill(v));
-        forward_into(x, w, &mut y, d, &self.0);
+        forward_into(x, w, None, &mut y, d, &self.0);
         Ok((CpuStorage::F32(y), Shape::from((d.cout, d.b, d.lout))))
     }
 
@@ -350,7 +369,13 @@ impl CustomOp3 for Conv1dBackward {
         let (dx, rest) = out.split_at_mut(nx);
         let (dw, db) = rest.split_at_mut(nw);
         for (co, v) in db.iter_mut().enumerate() {
-            *v = gm[co * n..][..n].iter().sum();
+            *v = super::group_norm_mish::row_sum(&gm[co * n..][..n]);
+        }
+        if let Some(p) = d.direct_padding(&self.0) {
+            conv1d_direct::backward_weight(x, gm, dw, d, p);
+            conv1d_direct::backward_input(w, gm, dx, d, p);
+            let len = out.len();
+            return Ok((CpuStorage::F32(out), Shape::from(len)));
         }
         if let Some(p) = d.same_padding(&self.0) {
             shifted::backward(x, w, gm, dx, dw, d, p);

@@ -152,6 +152,11 @@ dispatch!(moments_row_simd => moments_row(x: &[f32], shift: f32) -> (f32, f32));
 dispatch!(backward_row_simd => backward_row(o: &mut [f32], x: &[f32], dy: &[f32], mean: f32, rstd: f32, gamma: f32, beta: f32) -> [f32; 4]);
 dispatch!(finish_row_simd => finish_row(o: &mut [f32], x: &[f32], mean: f32, rstd: f32, m1: f32, m2: f32) -> ());
 
+/// `Σ x` over a row, vectorised (a plain f32 sum is not: its order is fixed).
+pub(super) fn row_sum(x: &[f32]) -> f32 {
+    moments_row_simd(x, 0.0).0
+}
+
 /// What [`forward_into`] does with the destination.
 #[derive(Clone, Copy)]
 pub(crate) enum Epilogue<'a> {
@@ -205,7 +210,7 @@ impl Dims {
 
     /// `[C, B, L]` in `groups` groups.
     pub(crate) fn of(c: usize, b: usize, l: usize, groups: usize) -> Result<Self> {
-        if groups == 0 || c % groups != 0 {
+        if groups == 0 || !c.is_multiple_of(groups) {
             candle_core::bail!("group norm: {groups} groups do not divide {c} channels");
         }
         Ok(Self { c, b, l, cg: c / groups })

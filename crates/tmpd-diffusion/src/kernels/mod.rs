@@ -7,10 +7,11 @@
 //! samples is then one GEMM whose output is already the next layer's input.
 
 mod conv1d;
+mod conv1d_direct;
 mod group_norm_mish;
 
 pub use conv1d::{ConvGeom, ConvPath};
-pub(crate) use conv1d::{Dims as ConvDims, forward_into as conv1d_into};
+pub(crate) use conv1d::{Dims as ConvDims, forward_into as conv1d_into, pack_weights as pack_conv_weights};
 pub(crate) use group_norm_mish::{Dims as NormDims, Epilogue, forward_into as group_norm_mish_into, mish as mish_f32};
 
 use candle_core::{CpuStorage, DType, Layout, Result, Tensor};
@@ -27,7 +28,7 @@ pub fn force_conv_path(path: ConvPath) {
     CONV_PATH.set(path);
 }
 
-fn conv_path() -> ConvPath {
+pub(crate) fn conv_path() -> ConvPath {
     CONV_PATH.get()
 }
 

@@ -9,7 +9,9 @@
 //! embedding is one vector. Tested against [`TemporalUnet::forward`] (`tests/model.rs`).
 
 use super::{Conv1dBlock, ResidualTemporalBlock, TemporalUnet, UnetConfig, sinusoidal_embedding};
-use crate::kernels::{ConvDims, ConvGeom, Epilogue, NormDims, conv1d_into, group_norm_mish_into, mish_f32};
+use crate::kernels::{
+    ConvDims, ConvGeom, Epilogue, NormDims, conv1d_into, group_norm_mish_into, mish_f32, pack_conv_weights,
+};
 use candle_core::{Result, Tensor};
 use rayon::prelude::*;
 use std::sync::Mutex;
@@ -41,9 +43,10 @@ impl Dense {
     }
 }
 
-/// A convolution: kernel `[cout, cin, k]`, bias, geometry.
+/// A convolution: kernel `[cout, cin, k]` (also packed for the direct kernels), bias, geometry.
 struct Conv {
     w: Vec<f32>,
+    packed: Vec<f32>,
     b: Vec<f32>,
     cin: usize,
     cout: usize,
@@ -60,7 +63,9 @@ impl Conv {
 
     fn from_parts(w: &Tensor, b: &Tensor, geom: ConvGeom) -> Result<Self> {
         let (cout, cin, k) = w.dims3()?;
-        Ok(Self { w: values(w)?, b: values(b)?, cin, cout, k, geom })
+        let w = values(w)?;
+        let packed = pack_conv_weights(&w, cout, cin, k);
+        Ok(Self { w, packed, b: values(b)?, cin, cout, k, geom })
     }
 
     fn dims(&self, b: usize, l: usize) -> ConvDims {
@@ -75,7 +80,7 @@ impl Conv {
         for &v in &self.b {
             y.extend(std::iter::repeat_n(v, b * lout));
         }
-        conv1d_into(x, &self.w, y, d, &self.geom);
+        conv1d_into(x, &self.w, Some(&self.packed), y, d, &self.geom);
         lout
     }
 }

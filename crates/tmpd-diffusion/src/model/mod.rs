@@ -69,27 +69,27 @@ impl UnetConfig {
             return Err(DiffusionError::invalid("base_dim", self.base_dim, "at least one channel"));
         }
         let widths: Option<Vec<usize>> = self.dim_mults.iter().map(|m| m.checked_mul(self.base_dim)).collect();
-        let divides = |w: &usize| self.groups > 0 && w % self.groups == 0;
+        let divides = |w: &usize| self.groups > 0 && w.is_multiple_of(self.groups);
         if !widths.is_some_and(|w| w.iter().all(divides)) || !divides(&self.base_dim) {
             return Err(DiffusionError::invalid("groups", self.groups, "must divide base_dim and every level's width"));
         }
         // Each level but the last halves the trajectory, and the upsampling doubles it again.
         let halvings = u32::try_from(self.dim_mults.len() - 1).ok().and_then(|n| 1usize.checked_shl(n));
-        if self.horizon < 2 || self.horizon > MAX_HORIZON || halvings.is_none_or(|f| self.horizon % f != 0) {
+        if self.horizon < 2 || self.horizon > MAX_HORIZON || halvings.is_none_or(|f| !self.horizon.is_multiple_of(f)) {
             return Err(DiffusionError::invalid(
                 "horizon",
                 self.horizon,
                 "2 (start and goal) to 65536 waypoints, a multiple of 2^(levels − 1)",
             ));
         }
-        if self.kernel_size % 2 == 0 {
+        if self.kernel_size.is_multiple_of(2) {
             return Err(DiffusionError::invalid(
                 "kernel_size",
                 self.kernel_size,
                 "odd, so that a padded convolution keeps the length",
             ));
         }
-        if self.time_dim < 4 || self.time_dim % 2 != 0 {
+        if self.time_dim < 4 || !self.time_dim.is_multiple_of(2) {
             return Err(DiffusionError::invalid(
                 "time_dim",
                 self.time_dim,

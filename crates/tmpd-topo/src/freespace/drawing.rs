@@ -42,12 +42,12 @@ impl FreeSpace {
     fn push_clear(&self, out: &mut Vec<Vec2>, on: &mut Vec<u32>, b: Vec2, ob: u32, level: u32) {
         let a = out[out.len() - 1];
         // The depth bound stops a chord that rounding never clears from recursing forever.
-        if level < 32 {
-            if let Some((m, om)) = self.deepest_dip(a, b) {
-                self.push_clear(out, on, m, om, level + 1);
-                self.push_clear(out, on, b, ob, level + 1);
-                return;
-            }
+        if level < 32
+            && let Some((m, om)) = self.deepest_dip(a, b)
+        {
+            self.push_clear(out, on, m, om, level + 1);
+            self.push_clear(out, on, b, ob, level + 1);
+            return;
         }
         self.push_bend(out, on, b, ob);
     }
