@@ -402,6 +402,12 @@ def main():
             sys.exit(f"tmpd's network reports {ours.get('params')} parameters, expected {OURS_PARAMS}")
         rounds.append((ours, theirs))
     keys = ["forward_b50_ms", "forward_b70_ms", "train_b128_ms", "fwd_bwd_b128_ms"]
+    if args.ours and all("direct_forward_b50_ms" in o for o, _ in rounds):
+        # Our forward on the direct kernels (which the sampler does not use yet, see
+        # docs/reference.md) against the same PyTorch forward.
+        for _, t in rounds:
+            t["direct_forward_b50_ms"], t["direct_forward_b70_ms"] = t["forward_b50_ms"], t["forward_b70_ms"]
+        keys += ["direct_forward_b50_ms", "direct_forward_b70_ms"]
     theirs = {k: statistics.median(t[k] for _, t in rounds) for k in keys}
     ours = None
     if args.ours:
@@ -425,6 +431,11 @@ def main():
         ("train step B=128", "train_b128_ms", 3 * forward_flops(net, 128)),
         ("fwd + bwd B=128", "fwd_bwd_b128_ms", 3 * forward_flops(net, 128)),
     ]
+    if "direct_forward_b50_ms" in keys:
+        cols += [
+            ("forward B=50, direct kernels", "direct_forward_b50_ms", forward_flops(net, 50)),
+            ("forward B=70, direct kernels", "direct_forward_b70_ms", forward_flops(net, 70)),
+        ]
     rows = [("GFLOP per call", [f"{f / 1e9:.2f}" for _, _, f in cols])]
 
     def add(name, res):

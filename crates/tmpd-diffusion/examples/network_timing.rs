@@ -1,8 +1,9 @@
 //! Times our network the way `bench/peers/torch_unet.py` times PyTorch's, and prints one JSON line:
 //!
 //! - forward at B = 50 and 70 through [`InferenceUnet`], the network as `DiffusionModel` runs it
-//!   for sampling (no autograd, like `torch.no_grad()`); and, for comparison, through candle's
-//!   graph (`TemporalUnet::forward` on the weights as plain tensors);
+//!   for sampling (no autograd, like `torch.no_grad()`; the GEMM paths); the same with the direct
+//!   kernels (`direct_forward_*`, [`InferenceUnet::with_direct_kernels`]); and, for comparison,
+//!   through candle's graph (`TemporalUnet::forward` on the weights as plain tensors);
 //! - the training step at B = 128: `Trainer::train_step` (noising with inpainting, forward, loss,
 //!   backward, gradient-norm clip, Adam, EMA update);
 //! - forward + backward alone at B = 128 (what the `network` bench calls a training step);
@@ -12,16 +13,24 @@
 //!   × lanes × 2 × clock) overstates CPUs that split 512-bit FMAs into two 256-bit halves (AMD
 //!   Zen 4: half the formula's AVX-512 figure).
 //!
-//! Medians after warm-up, on `RAYON_NUM_THREADS` threads (2 when unset):
+//! `--gemm` runs the convolutions on the GEMM paths instead of the direct kernels; `--versus-gemm`
+//! adds both, call by call in turn (a before/after in one sitting). Medians after warm-up, on `RAYON_NUM_THREADS` threads (2 when unset):
 //! `CANDLE_NUM_THREADS=1 cargo run --release -p tmpd-diffusion --example network_timing [-- --forward-runs 30
 //! --train-runs 11]` (one candle thread, as the `tmpd` binary sets it).
 
 use candle_core::{DType, Device, Result, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use std::time::Instant;
+use tmpd_diffusion::kernels::{self, ConvPath};
 use tmpd_diffusion::model::InferenceUnet;
 use tmpd_diffusion::train::{TrainConfig, TrainData, Trainer, init_weights};
 use tmpd_diffusion::{TemporalUnet, UnetConfig};
+
+/// Makes the convolutions on every thread of the pool (and this one) take `path`.
+fn set_conv_path(path: ConvPath) {
+    rayon::broadcast(|_| kernels::force_conv_path(path));
+    kernels::force_conv_path(path);
+}
 
 /// Median wall time of `runs` calls of `f` after `warmup` untimed ones, in ms.
 fn median_ms(warmup: usize, runs: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
@@ -48,6 +57,12 @@ fn main() -> Result<()> {
     let threads = std::env::var("RAYON_NUM_THREADS").ok().and_then(|v| v.parse().ok()).unwrap_or(2usize);
     rayon::ThreadPoolBuilder::new().num_threads(threads).build_global().map_err(candle_core::Error::wrap)?;
     let (forward_runs, train_runs) = (arg("--forward-runs", 30), arg("--train-runs", 11));
+    // `--gemm`: the convolutions on the GEMM paths, as before the direct kernels (on every thread:
+    // the choice is per thread).
+    let gemm = std::env::args().any(|a| a == "--gemm");
+    if gemm {
+        set_conv_path(ConvPath::Gemm);
+    }
     // The peak before and after the timings (the best of both): this machine's speed drifts.
     let peak_before = fma_peak(threads);
     let dev = Device::Cpu;
@@ -70,12 +85,14 @@ fn main() -> Result<()> {
     )?;
     let net = TemporalUnet::new(&cfg, vb)?;
     let fast = InferenceUnet::new(&net)?;
-    let (mut forward_ms, mut candle_forward_ms) = (Vec::new(), Vec::new());
+    let direct = InferenceUnet::new(&net)?.with_direct_kernels();
+    let (mut forward_ms, mut direct_forward_ms, mut candle_forward_ms) = (Vec::new(), Vec::new(), Vec::new());
     for b in [50usize, 70] {
         let x = Tensor::randn(0f32, 1.0, (b, h, 2), &dev)?;
         let xs = x.flatten_all()?.to_vec1::<f32>()?;
         let t = Tensor::from_vec(vec![5u32; b], b, &dev)?;
         forward_ms.push(median_ms(3, forward_runs, || fast.forward(&xs, b, 5).map(|_| ()))?);
+        direct_forward_ms.push(median_ms(3, forward_runs, || direct.forward(&xs, b, 5).map(|_| ()))?);
         candle_forward_ms.push(median_ms(3, forward_runs, || net.forward(&x, &t).map(|_| ()))?);
     }
 
@@ -88,17 +105,54 @@ fn main() -> Result<()> {
     let t = Tensor::from_vec((0..128u32).map(|i| i % 25).collect(), 128, &dev)?;
     let fwd_bwd_b128_ms = median_ms(2, train_runs, || net.forward(&x, &t)?.sqr()?.mean_all()?.backward().map(|_| ()))?;
 
+    // `--versus-gemm`: the sampler's forward (B = 70) and the training step with the direct kernels
+    // and with the GEMM paths, call by call in turn (a drift of the machine's speed then hits both).
+    let versus = if std::env::args().any(|a| a == "--versus-gemm") {
+        let x: Vec<f32> = Tensor::randn(0f32, 1.0, (70, h, 2), &dev)?.flatten_all()?.to_vec1()?;
+        let (mut fwd, mut train) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
+        for run in 0..forward_runs.max(train_runs) + 2 {
+            for (i, (path, net)) in [(ConvPath::Auto, &direct), (ConvPath::Gemm, &fast)].into_iter().enumerate() {
+                set_conv_path(path);
+                let t0 = Instant::now();
+                net.forward(&x, 70, 5)?;
+                fwd[i].push(t0.elapsed().as_secs_f64() * 1e3);
+                if run < train_runs + 2 {
+                    let t0 = Instant::now();
+                    trainer.train_step().map_err(candle_core::Error::wrap)?;
+                    train[i].push(t0.elapsed().as_secs_f64() * 1e3);
+                }
+            }
+        }
+        set_conv_path(if gemm { ConvPath::Gemm } else { ConvPath::Auto });
+        // The first two calls of each are warm-up.
+        let med = |v: &mut Vec<f64>| {
+            let mut v = v.split_off(2);
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        serde_json::json!({
+            "forward_b70_ms": {"direct": med(&mut fwd[0]), "gemm": med(&mut fwd[1])},
+            "train_b128_ms": {"direct": med(&mut train[0]), "gemm": med(&mut train[1])},
+        })
+    } else {
+        serde_json::Value::Null
+    };
+
     let peak_after = fma_peak(threads);
     let (fma_peak_gflops, fma_isa) = if peak_after.0 > peak_before.0 { peak_after } else { peak_before };
     let out = serde_json::json!({
         "fma_peak_gflops": fma_peak_gflops,
         "fma_isa": fma_isa,
+        "conv_path": if gemm { "gemm" } else { "auto" },
+        "versus_gemm": versus,
         "threads": threads,
         "params": params,
         "forward_runs": forward_runs,
         "train_runs": train_runs,
         "forward_b50_ms": forward_ms[0],
         "forward_b70_ms": forward_ms[1],
+        "direct_forward_b50_ms": direct_forward_ms[0],
+        "direct_forward_b70_ms": direct_forward_ms[1],
         "candle_forward_b50_ms": candle_forward_ms[0],
         "candle_forward_b70_ms": candle_forward_ms[1],
         "train_b128_ms": train_b128_ms,

@@ -48,19 +48,23 @@ fn the_inference_network_equals_the_candle_network() {
         let noise = Tensor::randn(0f32, 0.2, var.shape(), &Device::Cpu).unwrap();
         var.set(&(var.as_tensor() + noise).unwrap()).unwrap();
     }
-    let fast = tmpd_diffusion::model::InferenceUnet::new(&net).unwrap();
-    // Different batch sizes in turn: the reused buffers must not leak between calls.
-    for (b, t) in [(5usize, 0u32), (1, 24), (7, 13), (5, 3)] {
-        let x = Tensor::randn(0f32, 1.0, (b, 64, 2), &Device::Cpu).unwrap();
-        let reference = net.forward(&x, &Tensor::new(vec![t; b], &Device::Cpu).unwrap()).unwrap();
-        let reference = reference.flatten_all().unwrap().to_vec1::<f32>().unwrap();
-        let ours = fast.forward(&x.flatten_all().unwrap().to_vec1::<f32>().unwrap(), b, t as usize).unwrap();
-        assert_eq!(ours.len(), reference.len());
-        let scale = reference.iter().fold(0f32, |m, v| m.max(v.abs()));
-        let diff = ours.iter().zip(&reference).fold(0f32, |m, (a, r)| m.max((a - r).abs()));
-        assert!(scale > 0.1 && diff <= 1e-4 * scale, "B = {b}, t = {t}: max diff {diff} at scale {scale}");
+    // The sampler's GEMM paths and the direct kernels.
+    let gemm = tmpd_diffusion::model::InferenceUnet::new(&net).unwrap();
+    let direct = tmpd_diffusion::model::InferenceUnet::new(&net).unwrap().with_direct_kernels();
+    for fast in [&gemm, &direct] {
+        // Different batch sizes in turn: the reused buffers must not leak between calls.
+        for (b, t) in [(5usize, 0u32), (1, 24), (7, 13), (5, 3)] {
+            let x = Tensor::randn(0f32, 1.0, (b, 64, 2), &Device::Cpu).unwrap();
+            let reference = net.forward(&x, &Tensor::new(vec![t; b], &Device::Cpu).unwrap()).unwrap();
+            let reference = reference.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            let ours = fast.forward(&x.flatten_all().unwrap().to_vec1::<f32>().unwrap(), b, t as usize).unwrap();
+            assert_eq!(ours.len(), reference.len());
+            let scale = reference.iter().fold(0f32, |m, v| m.max(v.abs()));
+            let diff = ours.iter().zip(&reference).fold(0f32, |m, (a, r)| m.max((a - r).abs()));
+            assert!(scale > 0.1 && diff <= 1e-4 * scale, "B = {b}, t = {t}: max diff {diff} at scale {scale}");
+        }
+        assert!(fast.forward(&[0.0; 10], 1, 0).is_err(), "a wrong-sized input is an error");
     }
-    assert!(fast.forward(&[0.0; 10], 1, 0).is_err(), "a wrong-sized input is an error");
 }
 
 #[test]

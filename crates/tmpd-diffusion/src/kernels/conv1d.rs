@@ -12,8 +12,10 @@ use rayon::prelude::*;
 /// Which algorithm a stride-1 "same" convolution uses (see [`super::force_conv_path`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ConvPath {
-    /// By layer shape.
+    /// The direct kernels where they apply, else a GEMM path by layer shape.
     Auto,
+    /// A GEMM path by layer shape, never the direct kernels (the choice before them).
+    Gemm,
     /// im2col + one GEMM.
     Im2col,
     /// K shifted GEMMs with boundary corrections.
@@ -112,7 +114,7 @@ impl Dims {
         // Measured (examples/conv_paths.rs): the shifted GEMMs win on long, narrow layers; on
         // short ones the boundary corrections outweigh the saved im2col.
         let wins = match super::conv_path() {
-            ConvPath::Auto | ConvPath::Direct | ConvPath::DirectAvx2 => self.l >= 32,
+            ConvPath::Auto | ConvPath::Gemm | ConvPath::Direct | ConvPath::DirectAvx2 => self.l >= 32,
             ConvPath::Im2col => false,
             ConvPath::Shifted => true,
         };

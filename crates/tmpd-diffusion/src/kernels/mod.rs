@@ -32,6 +32,18 @@ pub(crate) fn conv_path() -> ConvPath {
     CONV_PATH.get()
 }
 
+/// Runs `f` with this thread's convolutions on the GEMM paths where they would take the direct
+/// kernels by default ([`ConvPath::Auto`]); a path forced by [`force_conv_path`] stays.
+pub(crate) fn without_direct<R>(f: impl FnOnce() -> R) -> R {
+    let before = CONV_PATH.get();
+    if before == ConvPath::Auto {
+        CONV_PATH.set(ConvPath::Gemm);
+    }
+    let r = f();
+    CONV_PATH.set(before);
+    r
+}
+
 /// Makes the kernels called from this thread use candle's ops instead (for comparisons).
 pub fn use_reference_ops(on: bool) {
     REFERENCE.set(on);

@@ -11,6 +11,7 @@
 use super::{Conv1dBlock, ResidualTemporalBlock, TemporalUnet, UnetConfig, sinusoidal_embedding};
 use crate::kernels::{
     ConvDims, ConvGeom, Epilogue, NormDims, conv1d_into, group_norm_mish_into, mish_f32, pack_conv_weights,
+    without_direct,
 };
 use candle_core::{Result, Tensor};
 use rayon::prelude::*;
@@ -176,6 +177,8 @@ pub struct InferenceUnet {
     final_block: Block,
     final_conv: Conv,
     scratch: Mutex<Vec<Scratch>>,
+    /// Whether the stride-1 convolutions take the direct kernels (see [`Self::with_direct_kernels`]).
+    direct: bool,
 }
 
 impl InferenceUnet {
@@ -207,7 +210,18 @@ impl InferenceUnet {
             final_block: Block::new(&net.final_block)?,
             final_conv: Conv::new(&net.final_conv)?,
             scratch: Mutex::new(Vec::new()),
+            direct: false,
         })
+    }
+
+    /// The same network with its stride-1 convolutions on the direct SIMD kernels: faster where
+    /// the CPU has them, but their sums run in another order than the GEMM paths', which changes
+    /// which samples win a plan's selection. The sampler keeps the GEMM paths, so that the
+    /// benchmark records in `docs/results` regenerate to the bit; training takes the direct
+    /// kernels (`kernels::conv1d`).
+    pub fn with_direct_kernels(mut self) -> Self {
+        self.direct = true;
+        self
     }
 
     /// ε̂ for `x` (`[batch, H, d]`, row-major) at diffusion step `t`, as `[batch, H, d]`.
@@ -224,19 +238,29 @@ impl InferenceUnet {
         let temb = self.time_embedding(t)?;
         let parts = rayon::current_num_threads().min(batch).max(1);
         if parts == 1 {
-            return self.forward_part(x, batch, &temb);
+            return self.forward_part_on_kernels(x, batch, &temb);
         }
         let per = batch.div_ceil(parts) * h * d;
         let outs: Vec<Result<Vec<f32>>> = x
             .par_chunks(per)
             .with_min_len(1)
-            .map(|c| crate::kernels::serial(|| self.forward_part(c, c.len() / (h * d), &temb)))
+            .map(|c| crate::kernels::serial(|| self.forward_part_on_kernels(c, c.len() / (h * d), &temb)))
             .collect();
         let mut y = Vec::with_capacity(x.len());
         for part in outs {
             y.extend(part?);
         }
         Ok(y)
+    }
+
+    /// [`Self::forward_part`] on the GEMM paths or the direct kernels (see
+    /// [`Self::with_direct_kernels`]).
+    fn forward_part_on_kernels(&self, x: &[f32], batch: usize, temb: &[f32]) -> Result<Vec<f32>> {
+        if self.direct {
+            self.forward_part(x, batch, temb)
+        } else {
+            without_direct(|| self.forward_part(x, batch, temb))
+        }
     }
 
     /// [`Self::forward`] of one part of the batch, on the calling thread's kernels; `temb` is
