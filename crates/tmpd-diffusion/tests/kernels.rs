@@ -131,6 +131,30 @@ fn conv1d_direct_matches_candle() {
     }
 }
 
+/// The direct kernels past their blocks: inputs beyond one block of 64, positions beyond a panel
+/// (384) and a kernel-gradient block (1024), ten output tiles over the threads; and the same
+/// values and gradients to the bit on one thread and on all.
+#[test]
+fn conv1d_direct_blocks_match_candle_and_do_not_depend_on_the_threads() {
+    let (b, cin, cout, l, k) = (20, 70, 40, 64, 5);
+    let geom = ConvGeom::new(1, 2);
+    let args = [(randn(&[cin, b, l], 1) * 0.2).unwrap(), (randn(&[cout, cin, k], 2) * 0.2).unwrap(), randn(&[cout], 3)];
+    let fast = |a: &[Tensor]| kernels::conv1d(&a[0], &a[1], &a[2], geom);
+    let reference = |a: &[Tensor]| kernels::conv1d_reference(&a[0], &a[1], &a[2], geom);
+    let flat = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    for path in [ConvPath::Direct, ConvPath::DirectAvx2] {
+        kernels::force_conv_path(path);
+        agree(&args, &fast, &reference, &[0, 1, 2]);
+        let (y1, g1) = value_and_grads(&args, &fast);
+        let (y2, g2) = kernels::serial(|| value_and_grads(&args, &fast));
+        assert_eq!(flat(&y1), flat(&y2), "{path:?}: values on one thread and on all");
+        for (a, b) in g1.iter().zip(&g2) {
+            assert_eq!(flat(a), flat(b), "{path:?}: gradients on one thread and on all");
+        }
+    }
+    kernels::force_conv_path(ConvPath::Auto);
+}
+
 #[test]
 fn conv1d_gradients_match_finite_differences() {
     for path in [ConvPath::Im2col, ConvPath::Shifted] {

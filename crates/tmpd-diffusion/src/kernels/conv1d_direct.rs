@@ -36,12 +36,14 @@ thread_local! {
 
 /// Whether the direct kernels run a stride-1 convolution with padding `p` on these dims.
 pub(super) fn applies(d: &Dims, p: usize) -> bool {
-    let shape = d.l.is_multiple_of(LANES) && d.k == 2 * p + 1 && d.k <= 7 && d.b > 0 && d.cin > 0 && d.cout > 0;
+    let shape =
+        d.l > 0 && d.l.is_multiple_of(LANES) && d.k == 2 * p + 1 && d.k <= 7 && d.b > 0 && d.cin > 0 && d.cout > 0;
     shape && simd::isa().is_some()
 }
 
 /// Rows `[C, B, L]` copied to `[C, B, p + L + p]` with zeros at both ends of every sample.
 fn pad_into(x: &[f32], c: usize, b: usize, l: usize, p: usize, out: &mut Vec<f32>) {
+    assert_eq!(x.len(), c * b * l, "direct conv: input of {} values, not {c} × {b} × {l}", x.len());
     let lp = l + 2 * p;
     // Every element is written below: no zeroing pass over the whole buffer.
     out.resize(c * b * lp, 0.0);
@@ -132,7 +134,6 @@ fn correlate(
         let Some(isa) = simd::isa() else { unreachable!("`applies` checked the instruction set") };
         // The output rows of the tiles from `t0` on.
         let run = |t0: usize, rows: &mut [f32]| {
-            let tiles = rows.len().div_ceil(ROWS * n);
             for i0 in (0..ins).step_by(IN_BLOCK) {
                 let i1 = (i0 + IN_BLOCK).min(ins);
                 let xs = &xp[i0 * row_len..i1 * row_len];
@@ -150,7 +151,6 @@ fn correlate(
                     }
                 }
             }
-            debug_assert!(tiles > 0);
         };
         let threads = super::threads();
         if threads > 1 {
@@ -188,6 +188,7 @@ pub(super) fn backward_input(w: &[f32], dy: &[f32], dx: &mut [f32], d: Dims, p: 
 pub(super) fn backward_weight(x: &[f32], dy: &[f32], dw: &mut [f32], d: Dims, p: usize) {
     let (cin, k, n) = (d.cin, d.k, d.b * d.l);
     let shape = Shape { b: d.b, l: d.l, k, p };
+    assert!(dw.len() == d.cout * cin * k && dy.len() == d.cout * n, "direct conv: gradient sizes");
     dw.fill(0.0);
     with_padded(x, cin, d.b, d.l, p, |xp| {
         let Some(isa) = simd::isa() else { unreachable!("`applies` checked the instruction set") };
@@ -225,10 +226,15 @@ mod simd {
 
     /// The instruction sets the tiles are compiled for.
     #[derive(Clone, Copy, PartialEq, Eq, Debug)]
-    pub(super) enum Isa {
+    enum Kind {
         Avx512,
         Avx2,
     }
+
+    /// Proof that the CPU runs an instruction set: only [`isa`] makes one, after detecting it,
+    /// so the tiles' `#[target_feature]` calls are sound.
+    #[derive(Clone, Copy, PartialEq, Eq, Debug)]
+    pub(super) struct Isa(Kind);
 
     /// The widest the CPU runs, if any (AVX2 where [`ConvPath::DirectAvx2`] is forced).
     pub(super) fn isa() -> Option<Isa> {
@@ -236,10 +242,10 @@ mod simd {
         {
             let narrow = crate::kernels::conv_path() == ConvPath::DirectAvx2;
             if std::arch::is_x86_feature_detected!("avx512f") && !narrow {
-                return Some(Isa::Avx512);
+                return Some(Isa(Kind::Avx512));
             }
             if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                return Some(Isa::Avx2);
+                return Some(Isa(Kind::Avx2));
             }
         }
         None
@@ -259,13 +265,15 @@ mod simd {
         s: Shape,
     ) {
         let (n, k) = (s.n(), s.k);
+        // Taps reach 2p past a position: the padded rows end exactly there.
+        assert!(k == 2 * s.p + 1 && k <= 7 && s.l.is_multiple_of(LANES) && s.l > 0);
         assert!((1..=ROWS).contains(&valid) && rows.len() >= valid * n && (1..=VECS).contains(&vecs));
         assert!(n0 + vecs * LANES <= n && xp.len() == ins * s.row_len() && wt.len() == ins * k * ROWS);
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `applies` checked the instruction set; the assertions above bound every access
         // (see the module comment).
         unsafe {
-            if isa == Isa::Avx2 {
+            if isa.0 == Kind::Avx2 {
                 for j in 0..vecs {
                     correlate_avx2(xp, wt, rows, valid, n0 + j * LANES, ins, s);
                 }
@@ -362,12 +370,13 @@ mod simd {
     ) {
         let n = s.n();
         let t = GradTile { xp, dy_rows, valid, n0, len, i, ins, s };
+        assert!(matches!(s.k, 1 | 3 | 5 | 7) && s.k == 2 * s.p + 1 && s.l.is_multiple_of(LANES) && s.l > 0);
         assert!((1..=ROWS).contains(&valid) && dy_rows.len() == valid * n && dw_rows.len() == valid * ins * s.k);
         assert!(len.is_multiple_of(LANES) && n0 + len <= n && i < ins && xp.len() == ins * s.row_len());
         #[cfg(target_arch = "x86_64")]
         // SAFETY: as in `correlate_tile`.
         unsafe {
-            if isa == Isa::Avx2 {
+            if isa.0 == Kind::Avx2 {
                 match s.k {
                     1 => weight_grad_avx2::<1>(&t, dw_rows),
                     3 => weight_grad_avx2::<3>(&t, dw_rows),

@@ -35,13 +35,18 @@ pub(crate) fn conv_path() -> ConvPath {
 /// Runs `f` with this thread's convolutions on the GEMM paths where they would take the direct
 /// kernels by default ([`ConvPath::Auto`]); a path forced by [`force_conv_path`] stays.
 pub(crate) fn without_direct<R>(f: impl FnOnce() -> R) -> R {
-    let before = CONV_PATH.get();
-    if before == ConvPath::Auto {
+    /// Puts the thread's path back, also when `f` panics.
+    struct Restore(ConvPath);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            CONV_PATH.set(self.0);
+        }
+    }
+    let _restore = Restore(CONV_PATH.get());
+    if CONV_PATH.get() == ConvPath::Auto {
         CONV_PATH.set(ConvPath::Gemm);
     }
-    let r = f();
-    CONV_PATH.set(before);
-    r
+    f()
 }
 
 /// Makes the kernels called from this thread use candle's ops instead (for comparisons).
