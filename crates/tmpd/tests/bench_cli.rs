@@ -317,10 +317,12 @@ fn a_benchmark_writes_an_ompl_log_that_reads_back_step_by_step() {
             assert!(p.properties.iter().any(|x| x == want), "{planner}: no '{want}'");
         }
         let col = |name: &str| p.properties.iter().position(|x| x.starts_with(name)).unwrap();
-        // One run per planning step, in trial order, with the step's own figures.
-        let steps: Vec<(&serde_json::Value, usize, &serde_json::Value)> = records
-            .iter()
-            .filter(|r| r["planner"] == planner)
+        // One run per planning step, in trial order, with the step's own figures. (`trials.jsonl`
+        // is in the order the trials finished: classical trials run side by side.)
+        let mut mine: Vec<&serde_json::Value> = records.iter().filter(|r| r["planner"] == planner).collect();
+        mine.sort_by_key(|r| r["trial"].as_u64());
+        let steps: Vec<(&serde_json::Value, usize, &serde_json::Value)> = mine
+            .into_iter()
             .flat_map(|r| r["steps"].as_array().unwrap().iter().enumerate().map(move |(k, st)| (r, k, st)))
             .collect();
         assert_eq!(p.runs.len(), steps.len(), "{planner}");
