@@ -360,7 +360,7 @@ impl Trainer {
         let emas = named(&self.ema)?;
         // Each parameter tensor's update is independent of the others': spread over the threads.
         let adam = &self.adam;
-        type Moments = Option<(Vec<f32>, Vec<f32>)>;
+        type Moments = Option<(Tensor, Tensor)>;
         let updates: Vec<(String, Moments)> = vars
             .par_iter()
             .zip(&gs)
@@ -376,7 +376,10 @@ impl Trainer {
                         *s = b2 * *s + (1.0 - b2) * gi * gi;
                         *p -= lr * (*m / c1) / ((*s / c2).sqrt() + e);
                     }
-                    moments = Some((m, s));
+                    moments = Some((
+                        Tensor::from_vec(m, v.dims(), &self.device)?,
+                        Tensor::from_vec(s, v.dims(), &self.device)?,
+                    ));
                 }
                 for (x, &y) in pe.iter_mut().zip(&p) {
                     *x = ema * *x + (1.0 - ema) * y;
@@ -388,9 +391,8 @@ impl Trainer {
             .collect::<candle_core::Result<_>>()?;
         for (name, moments) in updates {
             if let Some((m, s)) = moments {
-                let dims = self.adam.m[&name].dims().to_vec();
-                self.adam.m.insert(name.clone(), Tensor::from_vec(m, dims.as_slice(), &self.device)?);
-                self.adam.v.insert(name, Tensor::from_vec(s, dims.as_slice(), &self.device)?);
+                self.adam.m.insert(name.clone(), m);
+                self.adam.v.insert(name, s);
             }
         }
         self.step += 1;

@@ -8,6 +8,7 @@
 use super::{Acc, Mat, conv1d_direct, gemm_into, gemm_serial, input_slice, min_len, sum_over_chunks};
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 use rayon::prelude::*;
+use std::sync::OnceLock;
 
 /// Which algorithm a stride-1 "same" convolution uses (see [`super::force_conv_path`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -239,18 +240,13 @@ mod shifted {
 }
 
 thread_local! {
-    /// The im2col matrix, reused: a fresh multi-megabyte buffer per call costs page faults.
+    /// The im2col matrix (see [`super::with_scratch`]).
     static COLS: std::cell::Cell<Vec<f32>> = const { std::cell::Cell::new(Vec::new()) };
 }
 
-/// Runs `f` on this thread's reusable column buffer. Taken out of the thread-local for the call,
-/// not borrowed: while `f` waits on a parallel loop, rayon may run another task on this thread
-/// (the other half of a split batch) that needs a buffer too; it then gets a fresh one.
+/// Runs `f` on this thread's reusable column buffer.
 fn with_cols<R>(f: impl FnOnce(&mut Vec<f32>) -> R) -> R {
-    let mut cols = COLS.take();
-    let r = f(&mut cols);
-    COLS.set(cols);
-    r
+    super::with_scratch(&COLS, f)
 }
 
 /// Runs `f` on `cols[(ci·K + kk), (b·Lout + lo)] = x[ci, b, source(lo, kk)]` (0 where none).
@@ -283,10 +279,19 @@ fn with_im2col<R>(x: &[f32], d: Dims, g: &ConvGeom, f: impl FnOnce(&[f32]) -> R)
 
 /// `y [Cout, B·Lout] += W [Cout, Cin·K] · cols(x)` on raw slices (`y` holds the bias, or whatever
 /// the caller adds the convolution to): the forward of [`Conv1d`] and of the inference network.
-/// `packed` is `w` as [`pack_weights`] lays it out, for callers whose weights stay fixed.
-pub(crate) fn forward_into(x: &[f32], w: &[f32], packed: Option<&[f32]>, y: &mut [f32], d: Dims, g: &ConvGeom) {
+/// `packed` keeps `w` as the direct kernels lay it out, packed on their first call, for callers
+/// whose weights stay fixed.
+pub(crate) fn forward_into(
+    x: &[f32],
+    w: &[f32],
+    packed: Option<&OnceLock<Vec<f32>>>,
+    y: &mut [f32],
+    d: Dims,
+    g: &ConvGeom,
+) {
     let n = d.n();
     if let Some(p) = d.direct_padding(g) {
+        let packed = packed.map(|c| c.get_or_init(|| conv1d_direct::pack_forward(w, d.cout, d.cin, d.k)).as_slice());
         conv1d_direct::forward(x, w, packed, y, d, p);
     } else if let Some(p) = d.same_padding(g) {
         shifted::forward(x, w, y, d, p);
@@ -296,11 +301,6 @@ pub(crate) fn forward_into(x: &[f32], w: &[f32], packed: Option<&[f32]>, y: &mut
             gemm_into(d.cout, n, ck, y, (0, n, 1), Acc::Add, Mat::new(w, 0, ck, 1), Mat::new(cols, 0, n, 1));
         });
     }
-}
-
-/// `w [Cout, Cin, K]` laid out for the direct kernels' forward (see [`forward_into`]).
-pub(crate) fn pack_weights(w: &[f32], cout: usize, cin: usize, k: usize) -> Vec<f32> {
-    conv1d_direct::pack_forward(w, cout, cin, k)
 }
 
 /// `conv1d(x [Cin, B, L], w [Cout, Cin, K], bias [Cout]) → [Cout, B, Lout]`.

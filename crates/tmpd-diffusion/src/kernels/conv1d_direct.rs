@@ -31,6 +31,7 @@ const IN_BLOCK: usize = 64;
 const GRAD_BLOCK: usize = 64 * LANES;
 
 thread_local! {
+    /// The zero-padded rows (see [`super::with_scratch`]).
     static PADDED: std::cell::Cell<Vec<f32>> = const { std::cell::Cell::new(Vec::new()) };
 }
 
@@ -41,26 +42,21 @@ pub(super) fn applies(d: &Dims, p: usize) -> bool {
     shape && simd::isa().is_some()
 }
 
-/// Rows `[C, B, L]` copied to `[C, B, p + L + p]` with zeros at both ends of every sample.
-fn pad_into(x: &[f32], c: usize, b: usize, l: usize, p: usize, out: &mut Vec<f32>) {
-    assert_eq!(x.len(), c * b * l, "direct conv: input of {} values, not {c} × {b} × {l}", x.len());
-    let lp = l + 2 * p;
-    // Every element is written below: no zeroing pass over the whole buffer.
-    out.resize(c * b * lp, 0.0);
-    for (src, dst) in x.chunks_exact(l).zip(out.chunks_exact_mut(lp)) {
-        dst[..p].fill(0.0);
-        dst[p..p + l].copy_from_slice(src);
-        dst[p + l..].fill(0.0);
-    }
-}
-
-/// Runs `f` on this thread's reusable padding buffer holding `x` padded (see [`pad_into`]).
-fn with_padded<R>(x: &[f32], c: usize, b: usize, l: usize, p: usize, f: impl FnOnce(&[f32]) -> R) -> R {
-    let mut buf = PADDED.take();
-    pad_into(x, c, b, l, p, &mut buf);
-    let r = f(&buf);
-    PADDED.set(buf);
-    r
+/// Runs `f` on `x [C, B, L]` copied to `[C, B, p + L + p]`, zeros at both ends of every sample,
+/// in this thread's reusable buffer.
+fn with_padded<R>(x: &[f32], c: usize, s: Shape, f: impl FnOnce(&[f32]) -> R) -> R {
+    let (l, p) = (s.l, s.p);
+    assert_eq!(x.len(), c * s.n(), "direct conv: input of {} values, not {c} × {} × {l}", x.len(), s.b);
+    super::with_scratch(&PADDED, |out| {
+        // Every element is written below: no zeroing pass over the whole buffer.
+        out.resize(c * s.row_len(), 0.0);
+        for (src, dst) in x.chunks_exact(l).zip(out.chunks_exact_mut(l + 2 * p)) {
+            dst[..p].fill(0.0);
+            dst[p..p + l].copy_from_slice(src);
+            dst[p + l..].fill(0.0);
+        }
+        f(out)
+    })
 }
 
 /// The weights `w(o, i, kk)` of `outs × ins × k` packed per tile of [`ROWS`] outputs as
@@ -94,6 +90,11 @@ struct Shape {
 }
 
 impl Shape {
+    /// The geometry of a convolution on `d` with padding `p`.
+    fn of(d: &Dims, p: usize) -> Self {
+        Self { b: d.b, l: d.l, k: d.k, p }
+    }
+
     /// Positions (columns) of all samples.
     fn n(&self) -> usize {
         self.b * self.l
@@ -115,22 +116,10 @@ fn padded_offset(n: usize, l: usize, p: usize) -> usize {
 /// sample, on packed weights (see [`pack`]). Blocked like a GEMM: a panel of [`PANEL`] positions
 /// of [`IN_BLOCK`] inputs stays in L2 while every output tile passes over it, instead of every
 /// tile streaming all of `x` (up to 1.3 MB on the U-Net's widest layer).
-#[allow(clippy::too_many_arguments)]
-fn correlate(
-    x: &[f32],
-    packed: &[f32],
-    y: &mut [f32],
-    outs: usize,
-    ins: usize,
-    b: usize,
-    l: usize,
-    k: usize,
-    p: usize,
-) {
-    let shape = Shape { b, l, k, p };
-    let (n, row_len) = (shape.n(), shape.row_len());
+fn correlate(x: &[f32], packed: &[f32], y: &mut [f32], outs: usize, ins: usize, shape: Shape) {
+    let (n, row_len, k) = (shape.n(), shape.row_len(), shape.k);
     let tile_len = ins * k * ROWS;
-    with_padded(x, ins, b, l, p, |xp| {
+    with_padded(x, ins, shape, |xp| {
         let Some(isa) = simd::isa() else { unreachable!("`applies` checked the instruction set") };
         // The output rows of the tiles from `t0` on.
         let run = |t0: usize, rows: &mut [f32]| {
@@ -173,7 +162,7 @@ pub(super) fn forward(x: &[f32], w: &[f32], packed: Option<&[f32]>, y: &mut [f32
             &fresh
         }
     };
-    correlate(x, packed, y, d.cout, d.cin, d.b, d.l, d.k, p);
+    correlate(x, packed, y, d.cout, d.cin, Shape::of(&d, p));
 }
 
 /// `dx [Cin, N] += convᵀ(dy [Cout, N])`: the correlation of `dy` with the kernel transposed and
@@ -181,16 +170,16 @@ pub(super) fn forward(x: &[f32], w: &[f32], packed: Option<&[f32]>, y: &mut [f32
 pub(super) fn backward_input(w: &[f32], dy: &[f32], dx: &mut [f32], d: Dims, p: usize) {
     let (cin, k) = (d.cin, d.k);
     let packed = pack(cin, d.cout, k, |i, o, kk| w[(o * cin + i) * k + (k - 1 - kk)]);
-    correlate(dy, &packed, dx, cin, d.cout, d.b, d.l, k, p);
+    correlate(dy, &packed, dx, cin, d.cout, Shape::of(&d, p));
 }
 
 /// `dw [Cout, Cin, K] = Σ_n dy[o, n] · x[i, n + kk − p]` (overwrites `dw`).
 pub(super) fn backward_weight(x: &[f32], dy: &[f32], dw: &mut [f32], d: Dims, p: usize) {
-    let (cin, k, n) = (d.cin, d.k, d.b * d.l);
-    let shape = Shape { b: d.b, l: d.l, k, p };
+    let shape = Shape::of(&d, p);
+    let (cin, k, n) = (d.cin, d.k, shape.n());
     assert!(dw.len() == d.cout * cin * k && dy.len() == d.cout * n, "direct conv: gradient sizes");
     dw.fill(0.0);
-    with_padded(x, cin, d.b, d.l, p, |xp| {
+    with_padded(x, cin, shape, |xp| {
         let Some(isa) = simd::isa() else { unreachable!("`applies` checked the instruction set") };
         let run = |t: usize, rows: &mut [f32]| {
             let valid = rows.len() / (cin * k);
@@ -303,8 +292,7 @@ mod simd {
         ins: usize,
         s: Shape,
     ) {
-        let (n, b, l, k, p) = (s.n(), s.b, s.l, s.k, s.p);
-        let row_len = b * (l + 2 * p);
+        let (n, l, k, p, row_len) = (s.n(), s.l, s.k, s.p, s.row_len());
         let mut base = [0usize; V];
         for (j, o) in base.iter_mut().enumerate() {
             *o = padded_offset(n0 + j * LANES, l, p);
@@ -432,8 +420,7 @@ mod simd {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn correlate_avx2(xp: &[f32], wt: &[f32], rows: &mut [f32], valid: usize, n0: usize, ins: usize, s: Shape) {
-        let (n, b, l, k, p) = (s.n(), s.b, s.l, s.k, s.p);
-        let row_len = b * (l + 2 * p);
+        let (n, l, k, p, row_len) = (s.n(), s.l, s.k, s.p, s.row_len());
         let base = padded_offset(n0, l, p);
         let y = rows.as_mut_ptr();
         let mut acc = [[_mm256_setzero_ps(); 2]; ROWS];

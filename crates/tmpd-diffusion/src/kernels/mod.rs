@@ -11,7 +11,7 @@ mod conv1d_direct;
 mod group_norm_mish;
 
 pub use conv1d::{ConvGeom, ConvPath};
-pub(crate) use conv1d::{Dims as ConvDims, forward_into as conv1d_into, pack_weights as pack_conv_weights};
+pub(crate) use conv1d::{Dims as ConvDims, forward_into as conv1d_into};
 pub(crate) use group_norm_mish::{Dims as NormDims, Epilogue, forward_into as group_norm_mish_into, mish as mish_f32};
 
 use candle_core::{CpuStorage, DType, Layout, Result, Tensor};
@@ -21,6 +21,20 @@ thread_local! {
     static REFERENCE: Cell<bool> = const { Cell::new(false) };
     static SERIAL: Cell<bool> = const { Cell::new(false) };
     static CONV_PATH: Cell<ConvPath> = const { Cell::new(ConvPath::Auto) };
+}
+
+/// A thread's reusable scratch buffer (see [`with_scratch`]).
+type Scratch = std::thread::LocalKey<Cell<Vec<f32>>>;
+
+/// Runs `f` on this thread's buffer `key`, reused between calls (a fresh multi-megabyte buffer
+/// per call costs page faults). Taken out of the thread-local for the call, not borrowed: while
+/// `f` waits on a parallel loop, rayon may run another task on this thread (the other half of a
+/// split batch) that needs the buffer too; it then gets a fresh one.
+fn with_scratch<R>(key: &'static Scratch, f: impl FnOnce(&mut Vec<f32>) -> R) -> R {
+    let mut buf = key.take();
+    let r = f(&mut buf);
+    key.set(buf);
+    r
 }
 
 /// Makes this thread's "same" convolutions use one algorithm (for tests and measurements).

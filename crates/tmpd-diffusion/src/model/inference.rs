@@ -10,12 +10,11 @@
 
 use super::{Conv1dBlock, ResidualTemporalBlock, TemporalUnet, UnetConfig, sinusoidal_embedding};
 use crate::kernels::{
-    ConvDims, ConvGeom, Epilogue, NormDims, conv1d_into, group_norm_mish_into, mish_f32, pack_conv_weights,
-    without_direct,
+    ConvDims, ConvGeom, Epilogue, NormDims, conv1d_into, group_norm_mish_into, mish_f32, without_direct,
 };
 use candle_core::{Result, Tensor};
 use rayon::prelude::*;
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
 
 fn values(t: &Tensor) -> Result<Vec<f32>> {
     t.flatten_all()?.to_vec1::<f32>()
@@ -44,10 +43,11 @@ impl Dense {
     }
 }
 
-/// A convolution: kernel `[cout, cin, k]` (also packed for the direct kernels), bias, geometry.
+/// A convolution: kernel `[cout, cin, k]` (and, once the direct kernels run it, as they lay it
+/// out), bias, geometry.
 struct Conv {
     w: Vec<f32>,
-    packed: Vec<f32>,
+    packed: OnceLock<Vec<f32>>,
     b: Vec<f32>,
     cin: usize,
     cout: usize,
@@ -64,9 +64,7 @@ impl Conv {
 
     fn from_parts(w: &Tensor, b: &Tensor, geom: ConvGeom) -> Result<Self> {
         let (cout, cin, k) = w.dims3()?;
-        let w = values(w)?;
-        let packed = pack_conv_weights(&w, cout, cin, k);
-        Ok(Self { w, packed, b: values(b)?, cin, cout, k, geom })
+        Ok(Self { w: values(w)?, packed: OnceLock::new(), b: values(b)?, cin, cout, k, geom })
     }
 
     fn dims(&self, b: usize, l: usize) -> ConvDims {
