@@ -3,7 +3,10 @@
 //!
 //! Windings add over concatenation and the taut tether has the history's winding, so each node
 //! keeps the winding vector of its branch and the veto is `max |W_hist + W_branch| < W_th`: exact,
-//! with no taut tether computed in the loop.
+//! with no taut tether computed in the loop. A tether length budget and the capstan veto are
+//! checked lazily, on the branches that reach the goal: each node's tether is made when a branch
+//! through it is first checked and kept for the next, and the first node where the tether breaks
+//! either is pruned with its subtree (every branch through it breaks it there) as the tree grows on.
 
 use crate::planner::{SpaceCache, check_capstan, check_tether_length};
 use crate::rrt_connect::sample_in_bounds;
@@ -34,12 +37,13 @@ pub struct TopoRrtConfig {
     /// give the same paths.
     pub veto: VetoMode,
     /// Tether length budget (`None`: none): the taut tether of history ∪ every prefix of the path
-    /// stays within it. Pruned like the winding: each node keeps its branch's tether (a search
-    /// copy) and an extension that pulls it past the budget is not added. (A veto at the goal
-    /// alone fails: the one tree reaches the goal's region by one class only.)
+    /// stays within it. Checked at every vertex of a branch that reaches the goal (each node's
+    /// tether made once, on the first branch through it); the first node over the budget is
+    /// pruned with its subtree. (A veto at the goal alone, without the pruning,
+    /// fails: the one tree reaches the goal's region by one class only.)
     pub tether_length: Option<f64>,
-    /// The capstan (snag) veto (`None`: none, the paper's): pruned like the length budget, on
-    /// each node's tether (`e^{μθ} < max_ratio`).
+    /// The capstan (snag) veto (`None`: none, the paper's): `e^{μθ} < max_ratio` at every vertex,
+    /// checked and pruned like the length budget.
     pub capstan: Option<CapstanVeto>,
 }
 
@@ -103,13 +107,15 @@ impl Planner for TopoRrt {
         let (r, veto, step) = (req.robot_radius, Veto::new(self.cfg.threshold), self.cfg.step);
         let mut it = 0;
         let mut w = vec![0.0; m];
+        let (limit, capstan) = (self.cfg.tether_length, self.cfg.capstan);
+        let checked = limit.is_some() || capstan.is_some();
         for restart in 0..=self.cfg.restarts {
             let mut tree = Tree::new(req.start);
             let mut wind: Vec<f64> = vec![0.0; m]; // node-major winding vectors of the branches
-            // Under a length budget or a capstan veto, each node's tether.
-            let mut tethers: Vec<TetherState> = Vec::new();
-            if self.cfg.tether_length.is_some() || self.cfg.capstan.is_some() {
-                tethers.push(self.space.search_tether(req)?);
+            // Under a length budget or a capstan veto, the tethers of the nodes checked so far.
+            let mut tethers: Vec<Option<TetherState>> = Vec::new();
+            if checked {
+                tethers.push(Some(self.space.search_tether(req)?));
             }
             for _ in 0..self.cfg.iterations {
                 if clock.should_stop(it) {
@@ -129,42 +135,57 @@ impl Planner for TopoRrt {
                 if !veto.allows_sum(&base, &w) {
                     continue;
                 }
-                let (limit, capstan) = (self.cfg.tether_length, self.cfg.capstan);
-                let within = |t: &TetherState| within_limits(limit, capstan, t.length_and_wrap());
-                if let Some(t) = tethers.get(n) {
-                    let mut t = t.clone();
-                    t.extend(&[to])?;
-                    if !within(&t) {
-                        continue;
-                    }
-                    tethers.push(t);
-                }
                 let i = tree.add(to, n);
                 wind.extend_from_slice(&w);
+                if checked {
+                    tethers.push(None);
+                }
                 if to.dist(req.goal) <= step && req.scene.segment_is_free(to, req.goal, r) {
                     add_segment_winding(to, req.goal, &centers, &mut w);
+                    if !veto.allows_sum(&base, &w)
+                        || checked && !branch_within(&mut tree, &mut tethers, i, req.goal, limit, capstan)?
+                    {
+                        continue;
+                    }
                     let mut path = tree.path_to(i);
                     if to != req.goal {
                         path.push(req.goal);
                     }
-                    let last_ok = match tethers.get(i) {
-                        Some(t) => {
-                            let mut t = t.clone();
-                            t.extend(&[req.goal])?;
-                            within(&t)
-                        }
-                        None => true,
-                    };
-                    if veto.allows_sum(&base, &w) && last_ok {
-                        let stats = PlanStats {
-                            restarts: Some(restart),
-                            ..PlanStats::search(clock.elapsed_s(), it, tree.len())
-                        };
-                        return Ok(PlanOutcome { path, stats, tangle_free: Some(true) });
-                    }
+                    let stats =
+                        PlanStats { restarts: Some(restart), ..PlanStats::search(clock.elapsed_s(), it, tree.len()) };
+                    return Ok(PlanOutcome { path, stats, tangle_free: Some(true) });
                 }
             }
         }
         Err(PlanError::TreesExhausted { trees: self.cfg.restarts + 1, iterations_per_tree: self.cfg.iterations })
     }
+}
+
+/// Whether the tether keeps within the limits at every node of the branch to node `i` and after
+/// the move on to `goal`. The nodes' tethers not made yet are made from their parents' and kept;
+/// the first node over a limit is pruned with its subtree (`false`).
+fn branch_within(
+    tree: &mut Tree,
+    tethers: &mut [Option<TetherState>],
+    i: usize,
+    goal: Vec2,
+    limit: Option<f64>,
+    capstan: Option<CapstanVeto>,
+) -> Result<bool, PlanError> {
+    let branch = tree.branch(i);
+    // The root's tether is the request's: known.
+    let known = branch.iter().rposition(|&k| tethers[k].is_some()).unwrap_or(0);
+    for w in known + 1..branch.len() {
+        let (parent, k) = (branch[w - 1], branch[w]);
+        let Some(mut t) = tethers[parent].as_ref().map(TetherState::search_copy) else { return Ok(false) };
+        t.extend(&[tree.point(k)])?;
+        if !within_limits(limit, capstan, t.length_and_wrap()) {
+            tree.prune(k);
+            return Ok(false);
+        }
+        tethers[k] = Some(t);
+    }
+    let Some(mut t) = tethers[i].as_ref().map(TetherState::search_copy) else { return Ok(false) };
+    t.extend(&[goal])?;
+    Ok(within_limits(limit, capstan, t.length_and_wrap()))
 }

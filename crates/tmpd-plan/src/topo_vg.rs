@@ -266,7 +266,7 @@ impl TopoVg {
                 }
                 let tether = match tethers.get(s) {
                     Some(t) => {
-                        let mut t = t.clone();
+                        let mut t = t.search_copy();
                         for &p in &e.points {
                             t.extend(&[p])?;
                             if !within_limits(limit, capstan, t.length_and_wrap()) {

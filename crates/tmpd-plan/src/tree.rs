@@ -44,14 +44,33 @@ impl Tree {
     }
 
     /// The path from the root to node `i`.
-    pub fn path_to(&self, mut i: usize) -> Vec<Vec2> {
-        let mut p = vec![self.point(i)];
+    pub fn path_to(&self, i: usize) -> Vec<Vec2> {
+        self.branch(i).into_iter().map(|k| self.point(k)).collect()
+    }
+
+    /// The nodes from the root to node `i`.
+    pub fn branch(&self, mut i: usize) -> Vec<usize> {
+        let mut b = vec![i];
         while self.parent[i] != u32::MAX {
             i = self.parent[i] as usize;
-            p.push(self.point(i));
+            b.push(i);
         }
-        p.reverse();
-        p
+        b.reverse();
+        b
+    }
+
+    /// Takes node `i` (not the root) and every node below it out of the tree's nearest-neighbour
+    /// queries: their points move to infinity, so no later extension starts from them.
+    pub fn prune(&mut self, i: usize) {
+        self.xs[i] = f64::INFINITY;
+        self.ys[i] = f64::INFINITY;
+        // A child comes after its parent.
+        for k in i + 1..self.len() {
+            if self.xs[self.parent[k] as usize].is_infinite() {
+                self.xs[k] = f64::INFINITY;
+                self.ys[k] = f64::INFINITY;
+            }
+        }
     }
 }
 
@@ -59,4 +78,25 @@ impl Tree {
 pub(crate) fn steer(from: Vec2, to: Vec2, step: f64) -> Vec2 {
     let d = from.dist(to);
     if d <= step { to } else { from.lerp(to, step / d) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_pruned_node_and_its_subtree_are_never_nearest() {
+        // 0 → 1 → 2, 0 → 3, 1 → 4: pruning 1 takes 1, 2 and 4 out, keeps 0 and 3.
+        let mut t = Tree::new(Vec2::new(0.0, 0.0));
+        let a = t.add(Vec2::new(1.0, 0.0), 0);
+        let b = t.add(Vec2::new(2.0, 0.0), a);
+        let c = t.add(Vec2::new(0.0, 1.0), 0);
+        let d = t.add(Vec2::new(1.0, 1.0), a);
+        assert_eq!(t.branch(b), vec![0, a, b]);
+        t.prune(a);
+        assert_eq!(t.nearest(Vec2::new(2.0, 0.1)), 0);
+        assert_eq!(t.nearest(Vec2::new(1.0, 1.1)), c);
+        assert!([a, b, d].iter().all(|&k| t.point(k).x.is_infinite()));
+        assert!(t.point(c).x.is_finite());
+    }
 }

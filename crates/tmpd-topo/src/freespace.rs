@@ -18,11 +18,13 @@ mod drawing;
 mod polygon;
 mod walk;
 
+pub(crate) use drawing::{Drawn, bend_angle};
 pub use polygon::{FreeSpaceConfig, PATH_TOLERANCE};
 pub use walk::HomotopyKey;
 pub(crate) use walk::reduce_push;
 
 use crate::TopoError;
+use crate::winding::CutOrder;
 use polygon::{bounds_ring, inside_convex};
 use robust::{Coord, orient2d};
 use spade::{ConstrainedDelaunayTriangulation, Point2, Triangulation};
@@ -58,6 +60,8 @@ pub struct FreeSpace {
     face_map: Vec<u32>,
     shapes: Vec<Shape>,
     centers: Vec<Vec2>,
+    /// The centres in the order a winding sweep visits them (`TetherState::extend`).
+    cuts: CutOrder,
 }
 
 impl std::fmt::Debug for FreeSpace {
@@ -171,9 +175,10 @@ impl FreeSpace {
             }
         }
         let shapes: Vec<Shape> = scene.obstacles.iter().map(|o| o.shape).collect();
-        let centers = shapes.iter().map(Shape::center).collect();
+        let centers: Vec<Vec2> = shapes.iter().map(Shape::center).collect();
+        let cuts = CutOrder::new(&centers);
         let sagitta = cfg.sagitta;
-        Ok(Self { cdt, verts, verts_out, vert_obstacle, sagitta, tris, nbrs, blocked, face_map, shapes, centers })
+        Ok(Self { cdt, verts, verts_out, vert_obstacle, sagitta, tris, nbrs, blocked, face_map, shapes, centers, cuts })
     }
 
     /// Number of triangles (free and blocked).
@@ -189,6 +194,11 @@ impl FreeSpace {
     /// Obstacle centres in scene order (the reference points of winding vectors).
     pub fn centers(&self) -> &[Vec2] {
         &self.centers
+    }
+
+    /// The centres' order for winding sweeps.
+    pub(crate) fn cuts(&self) -> &CutOrder {
+        &self.cuts
     }
 
     /// Position of vertex `v`.

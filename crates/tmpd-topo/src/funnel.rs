@@ -132,11 +132,22 @@ impl Funnel {
         }
     }
 
+    /// The fixed taut path: `ANCHOR`, then the vertices up to the apex. Only its end changes: an
+    /// advance pushes a vertex, an undo pops it.
+    pub fn fixed(&self) -> &[u32] {
+        &self.path
+    }
+
     /// The taut path from the anchor to the point `x` in the last triangle of the sleeve, as
     /// vertex ids (`ANCHOR` first; `x` itself not included), written to `out`. Read-only.
     pub fn path_to(&self, x: Vec2, vert: &impl Fn(u32) -> Vec2, out: &mut Vec<u32>) {
         out.clear();
         out.extend_from_slice(&self.path);
+        self.chain_to(x, vert, out);
+    }
+
+    /// The part of [`Funnel::path_to`] after the fixed path (the apex to `x`), appended to `out`.
+    pub fn chain_to(&self, x: Vec2, vert: &impl Fn(u32) -> Vec2, out: &mut Vec<u32>) {
         let left = &self.chains[Side::Left as usize];
         let right = &self.chains[Side::Right as usize];
         // As `add(Left, x)` would do: keep the left chain's convex prefix ...

@@ -1,10 +1,11 @@
 //! [`TetherState`]: the anchor, the executed history, its exact homotopy class and taut tether,
 //! updated incrementally as segments are appended.
 
-use crate::freespace::{FreeSpace, HomotopyKey, reduce_push};
+use crate::freespace::{Drawn, FreeSpace, HomotopyKey, bend_angle, reduce_push};
 use crate::funnel::{Funnel, Side};
-use crate::{TopoError, winding_vector};
-use std::sync::Arc;
+use crate::winding::cut_turns;
+use crate::{TopoError, angle_turns};
+use std::sync::{Arc, OnceLock};
 use tmpd_geom::{Vec2, polyline_length};
 
 /// One level of the sleeve above the first triangle: the portal crossed to reach it.
@@ -32,6 +33,13 @@ pub struct TetherState {
     levels: Vec<Level>,
     funnel: Funnel,
     winding: Vec<f64>,
+    /// Per centre, the robot's angle about it in turns ([`angle_turns`]): the next segment's
+    /// winding starts from it, so an extension takes one `atan2` per centre, not two.
+    end_turns: Vec<f64>,
+    /// The persistent drawing after each vertex of the funnel's fixed path (`drawn[i]`: after
+    /// `fixed()[..=i]`), made when first read: the fixed path changes only at its end, so a
+    /// search's tethers that extend one another draw their common prefix once.
+    drawn: Vec<OnceLock<Drawn>>,
 }
 
 impl TetherState {
@@ -39,6 +47,7 @@ impl TetherState {
     pub fn new(space: Arc<FreeSpace>, anchor: Vec2) -> Result<Self, TopoError> {
         let t = space.locate(anchor)?;
         let winding = vec![0.0; space.centers().len()];
+        let end_turns = space.centers().iter().map(|&o| angle_turns(anchor, o)).collect();
         Ok(Self {
             space,
             history: vec![anchor],
@@ -46,6 +55,8 @@ impl TetherState {
             levels: Vec::new(),
             funnel: Funnel::new(anchor),
             winding,
+            end_turns,
+            drawn: vec![OnceLock::new()],
         })
     }
 
@@ -75,12 +86,21 @@ impl TetherState {
         }
         for (from, to, edge) in crossings {
             self.cross(from, to, edge);
+            // Each crossing only pops or only pushes the fixed path, so its drawings up to the
+            // common prefix stay valid.
+            self.drawn.resize_with(self.funnel.fixed().len(), OnceLock::new);
         }
         let mut seg = Vec::with_capacity(points.len() + 1);
         seg.push(start);
         seg.extend_from_slice(points);
-        for (w, d) in self.winding.iter_mut().zip(winding_vector(&seg, self.space.centers())) {
-            *w += d;
+        // `winding_vector(seg)`, with the start's angles kept from the last extension.
+        let space = &*self.space;
+        let last = seg[seg.len() - 1];
+        let turns = cut_turns(&seg, space.centers(), space.cuts());
+        for (((w, e), &o), n) in self.winding.iter_mut().zip(&mut self.end_turns).zip(space.centers()).zip(turns) {
+            let t = angle_turns(last, o);
+            *w += t - *e + n as f64;
+            *e = t;
         }
         self.history.extend_from_slice(points);
         Ok(())
@@ -193,10 +213,27 @@ impl TetherState {
     }
 
     fn length_and_wrap_drawn(&self, x: Vec2) -> (f64, f64) {
-        let (mut pts, mut on) = (Vec::new(), Vec::new());
-        self.draw_at(x, &mut pts, &mut on);
-        // Summed per obstacle first, as `capstan_ratio` does: the same θ to the bit.
-        (polyline_length(&pts), self.wraps_of(&pts, &on).iter().sum())
+        let space = &*self.space;
+        let mut ids = Vec::new();
+        self.funnel.chain_to(x, &|v| space.vertex(v), &mut ids);
+        space.length_and_wrap_on(self.drawn_fixed(), &ids, x)
+    }
+
+    /// The persistent drawing of the anchor and the funnel's fixed path, drawing the vertices
+    /// not drawn yet.
+    fn drawn_fixed(&self) -> &Drawn {
+        let space = &*self.space;
+        let fixed = self.funnel.fixed();
+        // Entries are filled in order, so the drawn ones are a prefix.
+        let first = self.drawn.partition_point(|d| d.get().is_some());
+        for i in first..self.drawn.len() {
+            let d = match i {
+                0 => space.draw_start(self.anchor()),
+                _ => space.draw_on(self.drawn[i - 1].get().expect("filled in order"), &fixed[i..=i]),
+            };
+            let _ = self.drawn[i].set(d);
+        }
+        self.drawn[self.drawn.len() - 1].get().expect("just filled")
     }
 
     /// Per obstacle, the angle a drawn tether (`pts`, the obstacle each bends on) turns on it.
@@ -204,8 +241,7 @@ impl TetherState {
         let mut wrap = vec![0.0; self.space.centers().len()];
         for k in 1..pts.len().saturating_sub(1) {
             if let Some(w) = wrap.get_mut(on[k] as usize) {
-                let (a, b) = (pts[k] - pts[k - 1], pts[k + 1] - pts[k]);
-                *w += a.cross(b).atan2(a.dot(b)).abs();
+                *w += bend_angle(pts[k - 1], pts[k], pts[k + 1]);
             }
         }
         wrap
@@ -282,6 +318,8 @@ impl TetherState {
             levels: self.levels.clone(),
             funnel: self.funnel.clone(),
             winding: self.winding.clone(),
+            end_turns: self.end_turns.clone(),
+            drawn: self.drawn.clone(),
         }
     }
 }

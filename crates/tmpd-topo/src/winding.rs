@@ -64,10 +64,33 @@ pub fn winding_number(points: &[Vec2], o: Vec2) -> f64 {
 /// per crossing, instead of one `atan2` per point and centre.
 pub fn winding_vector(points: &[Vec2], centers: &[Vec2]) -> Vec<f64> {
     let (Some(&first), Some(&last)) = (points.first(), points.last()) else { return vec![0.0; centers.len()] };
-    let mut order: Vec<usize> = (0..centers.len()).collect();
-    order.sort_by(|&i, &j| centers[i].y.total_cmp(&centers[j].y));
-    let ys: Vec<f64> = order.iter().map(|&i| centers[i].y).collect();
+    let turns = cut_turns(points, centers, &CutOrder::new(centers));
+    centers.iter().zip(turns).map(|(&o, n)| angle_turns(last, o) - angle_turns(first, o) + n as f64).collect()
+}
+
+/// The centres sorted by `y`, as [`winding_vector`]'s sweep visits them: made once per scene by
+/// whoever sweeps many paths over the same centres.
+#[derive(Debug)]
+pub(crate) struct CutOrder {
+    order: Vec<usize>,
+    ys: Vec<f64>,
+}
+
+impl CutOrder {
+    pub(crate) fn new(centers: &[Vec2]) -> Self {
+        let mut order: Vec<usize> = (0..centers.len()).collect();
+        order.sort_by(|&i, &j| centers[i].y.total_cmp(&centers[j].y));
+        let ys = order.iter().map(|&i| centers[i].y).collect();
+        Self { order, ys }
+    }
+}
+
+/// Per centre, the signed crossings of its branch cut by the polyline (the sweep of
+/// [`winding_vector`]; `cuts` made from the same `centers`).
+pub(crate) fn cut_turns(points: &[Vec2], centers: &[Vec2], cuts: &CutOrder) -> Vec<i64> {
+    let (order, ys) = (&cuts.order, &cuts.ys);
     let mut turns = vec![0i64; centers.len()];
+    let Some(first) = points.first() else { return turns };
     // Centres `order[..k]` lie level with or below the current point ("it is above their cut").
     let mut k = ys.partition_point(|&y| y <= first.y);
     for w in points.windows(2) {
@@ -82,7 +105,7 @@ pub fn winding_vector(points: &[Vec2], centers: &[Vec2]) -> Vec<f64> {
             k -= 1;
         }
     }
-    centers.iter().zip(turns).map(|(&o, n)| angle_turns(last, o) - angle_turns(first, o) + n as f64).collect()
+    turns
 }
 
 /// `max_i |w_i|` (0 for an empty vector).

@@ -131,4 +131,36 @@ proptest! {
         prop_assert_eq!(there_and_back.homotopy_key(), reference.homotopy_key());
         prop_assert_eq!(there_and_back.taut(), reference.taut());
     }
+
+    #[test]
+    fn the_drawings_kept_between_extensions_give_what_a_fresh_drawing_gives_to_the_bit(
+        scene_seed in 0u64..1000,
+        path_seed in 0u64..10_000,
+        back in 1usize..12,
+    ) {
+        // Vertex by vertex, then back along the path (the fixed path pops) and on again from a
+        // search copy: the length and wrap read through the kept drawings equal the taut tether's
+        // drawn anew, and the winding equals `winding_vector` of each extension added up.
+        let scene = common::scene(scene_seed);
+        let space = Arc::new(FreeSpace::new(&scene).unwrap());
+        let path = common::test_path(&scene, path_seed);
+        let back: Vec<Vec2> = path.iter().rev().skip(1).take(back).copied().collect();
+        let mut t = TetherState::new(space.clone(), path[0]).unwrap();
+        let mut winding = vec![0.0; space.centers().len()];
+        let moves = path[1..].iter().chain(&back).chain(path.iter().rev().take(back.len() + 1).rev().skip(1));
+        for (k, &p) in moves.enumerate() {
+            let start = t.end();
+            if k == path.len() - 1 + back.len() {
+                t = t.search_copy();
+            }
+            t.extend(&[p]).unwrap();
+            for (w, d) in winding.iter_mut().zip(winding_vector(&[start, p], space.centers())) {
+                *w += d;
+            }
+            let (length, wrap) = t.length_and_wrap();
+            prop_assert_eq!(length.to_bits(), polyline_length(&t.taut()).to_bits());
+            prop_assert_eq!(wrap.to_bits(), t.wrap_angles().iter().sum::<f64>().to_bits());
+            prop_assert!(t.winding().iter().zip(&winding).all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+    }
 }
