@@ -62,6 +62,7 @@ impl Tree {
     /// Takes node `i` (not the root) and every node below it out of the tree's nearest-neighbour
     /// queries: their points move to infinity, so no later extension starts from them.
     pub fn prune(&mut self, i: usize) {
+        debug_assert!(i != 0, "the root is never pruned");
         self.xs[i] = f64::INFINITY;
         self.ys[i] = f64::INFINITY;
         // A child comes after its parent.

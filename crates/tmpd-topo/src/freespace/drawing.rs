@@ -46,13 +46,19 @@ impl Stack for Plain<'_> {
 /// One point of a persistent drawing, with the drawing's taut length up to it and, per obstacle,
 /// the angle it has turned on that obstacle at the bends before it (summed in drawing order, as
 /// [`crate::TetherState::wrap_angles`] does: the same values to the bit).
-#[derive(Debug)]
 pub(crate) struct Bend {
     pt: Vec2,
     on: u32,
     length: f64,
     wraps: Arc<[f64]>,
     parent: Option<Arc<Bend>>,
+}
+
+impl std::fmt::Debug for Bend {
+    /// The point alone: the chain below it can be long (and is printed by no one).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Bend").field("pt", &self.pt).field("on", &self.on).field("length", &self.length).finish()
+    }
 }
 
 impl Drop for Bend {
