@@ -19,6 +19,7 @@ use tmpd_geom::{Scene, Vec2, derive_seed};
 use tmpd_plan::{PlanRequest, StopCondition};
 use tmpd_topo::{CapstanVeto, FreeSpace, TetherState};
 
+/// The upper of the two middle values for an even count (as `step_profile`), NaN for none.
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
@@ -59,7 +60,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     tether: Some(&tether),
                 };
                 let seed = derive_seed(derive_seed(rec.seed, rec.trial as u64), k as u64);
-                // One plan's time, and whether it succeeded.
                 // One plan's time and its path and iterations (`None`: it failed).
                 let time = |p: &mut Box<dyn tmpd_plan::Planner + Send>| {
                     let mut rng = ChaCha8Rng::seed_from_u64(seed);
