@@ -14,7 +14,7 @@
 //! substep at least (about) `radius` from every obstacle, no segment can jump across an obstacle:
 //! the cable's homotopy class changes only continuously, as a real cable's does.
 
-use crate::contact::{NearObstacles, closest_on_segment};
+use crate::contact::{NearObstacles, closest_on_segment, closest_within, surely_beyond};
 use crate::{CableConfig, TetherError};
 use tmpd_geom::{Bounds, Scene, Vec2};
 
@@ -372,10 +372,13 @@ impl Cable {
             // segment point does): a segment that ended the last substep `radius` clear of an
             // obstacle is at most `max_move < radius` into it, and its contact pushes it back out
             // on the side it came from. Contacts themselves are not clamped (they only push out).
+            // (The square root only where the squared move exceeds max_move²: √(max_move²) rounds
+            // back to max_move, so the comparison is the same.)
             let max_move = self.cfg.max_move;
+            let max_move2 = max_move * max_move;
             for (p, &q) in self.x[first..n - 1].iter_mut().zip(&self.prev[first..n - 1]) {
                 let d = *p - q;
-                let len = d.norm();
+                let len = if d.norm2() > max_move2 { d.norm() } else { 0.0 };
                 let moved = if len > max_move { q + d * (max_move / len) } else { *p };
                 *p = Vec2::new(moved.x.clamp(lo.x, hi.x), moved.y.clamp(lo.y, hi.y));
             }
@@ -420,34 +423,45 @@ impl Cable {
         };
         for j in first..n - 1 {
             // Every obstacle within `reach` of particle j is near its segment j.
-            if self.grid.quiet(j) {
+            // (Nor where no segment of it pulls: friction then takes nothing.)
+            if self.grid.quiet(j) || (self.tension[j] == 0.0 && (j == 0 || self.tension[j - 1] == 0.0)) {
                 continue;
             }
             let x = self.x[j];
-            let near = self.grid.near(j, x, self.x[j + 1]);
-            let Some(first_near) = near.iter().position(|&k| !self.grid.beyond(k, x, x, reach)) else {
-                continue;
-            };
-            // A segment past 1.5× its rest length is the chain failing to keep up with a robot
-            // that friction holds back, not the inextensible cable of the capstan law: holding it
-            // on runs away (segments at 10× rest length, a particle flung into an obstacle).
-            let (up, up_len) = toward(self.x[j + 1] - x);
-            let (down, down_len) = if j > 0 { toward(self.x[j - 1] - x) } else { (Vec2::default(), 0.0) };
-            if up_len > torn || down_len > torn {
-                continue;
-            }
-            // Position-level multipliers so far this substep (tension · h²).
-            let mut f = up * self.tension[j];
-            if j > 0 {
-                f = f + down * self.tension[j - 1];
-            }
-            for &k in &near[first_near..] {
-                if self.grid.beyond(k, x, x, reach) {
+            // The force its segments press it with, made at its first obstacle within reach.
+            let mut press_with = None;
+            for &k in self.grid.near(j, x, self.x[j + 1]) {
+                let shape = self.grid.shape(k);
+                if self.grid.beyond(k, x, x, reach) || surely_beyond(shape, x, reach) {
                     continue;
                 }
-                let (d, normal) = self.grid.shape(k).sdf_grad(x, 0.0);
+                let (d, normal) = shape.sdf_grad(x, 0.0);
+                if d > reach {
+                    continue;
+                }
+                let f = match press_with {
+                    Some(f) => f,
+                    None => {
+                        // A segment past 1.5× its rest length is the chain failing to keep up
+                        // with a robot that friction holds back, not the inextensible cable of
+                        // the capstan law: holding it on runs away (segments at 10× rest length,
+                        // a particle flung into an obstacle).
+                        let (up, up_len) = toward(self.x[j + 1] - x);
+                        let (down, down_len) = if j > 0 { toward(self.x[j - 1] - x) } else { (Vec2::default(), 0.0) };
+                        if up_len > torn || down_len > torn {
+                            break;
+                        }
+                        // Position-level multipliers so far this substep (tension · h²).
+                        let f = if j > 0 {
+                            up * self.tension[j] + down * self.tension[j - 1]
+                        } else {
+                            up * self.tension[j]
+                        };
+                        *press_with.insert(f)
+                    }
+                };
                 let press = -f.dot(normal);
-                if d > reach || press <= 0.0 {
+                if press <= 0.0 {
                     continue;
                 }
                 let moved = x - self.prev[j];
@@ -481,7 +495,7 @@ impl Cable {
                 if self.grid.beyond(k, lo, hi, radius) {
                     continue;
                 }
-                let (t, d, normal) = closest_on_segment(self.grid.shape(k), a, b);
+                let Some((t, d, normal)) = closest_within(self.grid.shape(k), a, b, radius) else { continue };
                 let c = d - radius;
                 let denom = wa * (1.0 - t) * (1.0 - t) + wb * t * t;
                 if c < 0.0 && denom > 1e-12 {
@@ -531,14 +545,15 @@ struct Chain {
     dir: Vec<Vec2>,
     rhs: Vec<f64>,
     off: Vec<f64>,
-    upper: Vec<f64>,
+    /// The eliminations' multipliers: `c_{i}/p_i` from the top half, `c_{i−1}/s_i` from the bottom.
+    factor: Vec<f64>,
 }
 
 impl Chain {
     /// One linearised XPBD step for all constraints `|x_{i+1} − x_i| ≤ rest` at once (the active
     /// ones, stretched at the start):
     /// `(J W Jᵀ + α) Δλ = −C`, tridiagonal because constraints `i` and `i + 1` share particle
-    /// `i + 1`; symmetric positive definite for `α > 0`, so the Thomas algorithm needs no pivoting.
+    /// `i + 1`; symmetric positive definite for `α > 0`, so elimination needs no pivoting.
     /// Then `Δx = W Jᵀ Δλ`.
     /// `rhs` holds the multipliers `Δλ` afterwards (≤ 0: a stretched segment pulls).
     #[inline(never)] // see Cable::substep_to
@@ -554,28 +569,62 @@ impl Chain {
             // A cable pulls but never pushes: only stretched segments are constrained (a slack
             // straight cable would otherwise buckle into zig-zags). Coincident particles (cable
             // paid out at one point) carry no constraint either.
-            (*d, *r) = if len < 1e-12 || len <= rest { (Vec2::default(), 0.0) } else { (e * (1.0 / len), rest - len) };
+            // (Both values made and one kept, with no branch, so that the loop vectorises.)
+            let (unit, on) = (e * (1.0 / len), len >= 1e-12 && len > rest);
+            (*d, *r) = if on { (unit, rest - len) } else { (Vec2::default(), 0.0) };
         }
-        // A_ii = w_i + w_{i+1} + α, A_{i,i+1} = −w_{i+1} (d_i · d_{i+1}), first apart from the
-        // sweeps: each step of the forward sweep waits on the last one's division, so it does
-        // nothing else, and both sweeps carry their running value in a register.
+        // A_ii = w_i + w_{i+1} + α, A_{i,i+1} = c_i = −w_{i+1} (d_i · d_{i+1}), computed before the
+        // eliminations. Those are chains of dependent divisions, one per row, so the system is
+        // eliminated from both ends at once (a twisted factorisation): two chains of half the
+        // length, interleaved, that meet at row `k`.
         self.off.clear();
         self.off.extend(self.dir.windows(2).enumerate().map(|(i, d)| -w(i + 1) * d[0].dot(d[1])));
         self.off.push(0.0);
-        self.upper.resize(m, 0.0);
-        let (mut up, mut lambda, mut b) = (0.0, 0.0, 0.0);
-        for (i, ((r, u), &c)) in self.rhs.iter_mut().zip(&mut self.upper).zip(&self.off).enumerate() {
-            let a = w(i) + w(i + 1) + alpha;
-            let (p, q) = if i == 0 { (a, *r) } else { (a - b * up, *r - b * lambda) };
-            lambda = q / p;
-            *r = lambda;
-            up = c / p;
-            *u = up;
-            b = c;
+        self.factor.resize(m, 0.0);
+        let k = m / 2;
+        let diag = |i: usize| w(i) + w(i + 1) + alpha;
+        // Top: rows 0..k, pivot p_i = A_ii − c_{i−1}·factor_{i−1}; rhs_i becomes (its row's
+        // eliminated right side) / p_i, factor_i = c_i / p_i.
+        // Bottom: rows m−1 down to k+1, pivot s_i = A_ii − c_i·factor_{i+1}; rhs_i as above,
+        // factor_i = c_{i−1} / s_i.
+        let (mut top_f, mut top_l, mut bot_f, mut bot_l) = (0.0, 0.0, 0.0, 0.0);
+        for j in 0..k.max(m - 1 - k) {
+            if j < m - 1 - k {
+                let i = m - 1 - j;
+                let (c, cb) = (self.off[i], self.off[i - 1]);
+                let s = diag(i) - c * bot_f;
+                bot_l = (self.rhs[i] - c * bot_l) / s;
+                bot_f = cb / s;
+                self.rhs[i] = bot_l;
+                self.factor[i] = bot_f;
+            }
+            if j < k {
+                let c_up = if j > 0 { self.off[j - 1] } else { 0.0 };
+                let p = diag(j) - c_up * top_f;
+                top_l = (self.rhs[j] - c_up * top_l) / p;
+                top_f = self.off[j] / p;
+                self.rhs[j] = top_l;
+                self.factor[j] = top_f;
+            }
         }
-        for (r, &u) in self.rhs[..m - 1].iter_mut().zip(&self.upper[..m - 1]).rev() {
-            lambda = *r - u * lambda;
-            *r = lambda;
+        // Row k, both sides eliminated into it.
+        let c_up = if k > 0 { self.off[k - 1] } else { 0.0 };
+        let c_down = if k + 1 < m { self.off[k] } else { 0.0 };
+        let mid = (self.rhs[k] - c_up * top_l - c_down * bot_l) / (diag(k) - c_up * top_f - c_down * bot_f);
+        self.rhs[k] = mid;
+        // Substitution outwards from row k, both halves at once.
+        let (mut up, mut down) = (mid, mid);
+        for j in 1..=k.max(m - 1 - k) {
+            if j <= k {
+                let i = k - j;
+                up = self.rhs[i] - self.factor[i] * up;
+                self.rhs[i] = up;
+            }
+            if k + j < m {
+                let i = k + j;
+                down = self.rhs[i] - self.factor[i] * down;
+                self.rhs[i] = down;
+            }
         }
         // Δx_j = w_j (d_{j−1} Δλ_{j−1} − d_j Δλ_j).
         for (j, p) in x.iter_mut().enumerate().take(n - 1) {
@@ -591,12 +640,19 @@ mod tests {
 
     #[test]
     fn the_chain_solve_satisfies_its_tridiagonal_system() {
-        // A zig-zag of 9 particles, every other segment slack; both ends pinned, then the base free.
-        let x0: Vec<Vec2> = (0..9)
-            .map(|i| Vec2::new(0.013 * i as f64, if i % 2 == 0 { 0.0 } else { 0.004 + 0.001 * i as f64 }))
-            .collect();
+        // Every size from one segment up (the elimination runs from both ends and meets in the
+        // middle, so odd and even counts differ), two shapes each: a zig-zag whose every other
+        // segment is slack, and a bent line whose segments are all stretched (so every row is
+        // coupled to its neighbours); both ends pinned, then the base free.
+        let zigzag = |i: usize| Vec2::new(0.013 * i as f64, if i.is_multiple_of(2) { 0.0 } else { 0.004 + 0.001 * i as f64 });
+        let bent = |i: usize| {
+            let a = 0.3 * i as f64;
+            Vec2::new(0.1 * a.sin(), 0.1 * (1.0 - a.cos()) + 0.002 * (i % 3) as f64)
+        };
         let (rest, alpha) = (0.012, 0.3);
-        for free_base in [false, true] {
+        for (size, shape, free_base) in (2..14).flat_map(|n| [(n, 0, false), (n, 0, true), (n, 1, false), (n, 1, true)])
+        {
+            let x0: Vec<Vec2> = (0..size).map(|i| if shape == 0 { zigzag(i) } else { bent(i) }).collect();
             let mut x = x0.clone();
             let mut chain = Chain::default();
             chain.solve(&mut x, rest, alpha, free_base);

@@ -105,7 +105,7 @@ impl NearObstacles {
             ids.extend(
                 self.grid_near(w[0], w[1])
                     .iter()
-                    .filter(|&&k| closest_on_segment(self.shape(k), w[0], w[1]).1 <= within),
+                    .filter(|&&k| closest_within(self.shape(k), w[0], w[1], within).is_some_and(|c| c.1 <= within)),
             );
             starts.push(ids.len() as u32);
         }
@@ -135,6 +135,37 @@ impl NearObstacles {
     /// keep those notes current.
     pub(crate) fn quiet(&self, i: usize) -> bool {
         self.starts[i] == self.starts[i + 1] && !self.out[i] && !self.out[i + 1]
+    }
+}
+
+/// Whether `p` is surely farther than `dist` (≥ 0) from `shape`: for a circle, decided on
+/// squared distances with a margin far above rounding (so only where the exact distance finds it
+/// beyond `dist` too), without the square root; never for a box.
+#[inline]
+pub(crate) fn surely_beyond(shape: &Shape, p: Vec2, dist: f64) -> bool {
+    match *shape {
+        Shape::Circle { center, radius } => {
+            let r = (radius + dist) * (1.0 + 1e-9) + 1e-12;
+            (p - center).norm2() > r * r
+        }
+        Shape::Box { .. } => false,
+    }
+}
+
+/// [`closest_on_segment`], or `None` where a circle's closest point is [`surely_beyond`] `dist`
+/// (the contacts' quick skip: about half the circles they test push nothing).
+#[inline]
+pub(crate) fn closest_within(shape: &Shape, a: Vec2, b: Vec2, dist: f64) -> Option<(f64, f64, Vec2)> {
+    match *shape {
+        Shape::Circle { center, .. } => {
+            let t = closest_param(a, b, center);
+            let p = a.lerp(b, t);
+            (!surely_beyond(shape, p, dist)).then(|| {
+                let (d, n) = shape.sdf_grad(p, 0.0);
+                (t, d, n)
+            })
+        }
+        Shape::Box { .. } => Some(closest_on_segment(shape, a, b)),
     }
 }
 
@@ -263,7 +294,7 @@ mod tests {
             .collect();
         let scene = Scene::new(Bounds::square(1.0), obstacles);
         let near = NearObstacles::new(&scene, 0.08, 0.007, 0.012);
-        let (mut skipped, mut kept) = (0, 0);
+        let (mut skipped, mut kept, mut circles_skipped) = (0, 0, 0);
         for _ in 0..3000 {
             let a = Vec2::new(0.6 * uniform(&mut k), 0.6 * uniform(&mut k));
             let b = a + Vec2::new(uniform(&mut k), uniform(&mut k)) * 0.03;
@@ -277,8 +308,40 @@ mod tests {
                 } else {
                     kept += 1;
                 }
+                // The circles' squared-distance skips: the same answer where they do not skip.
+                let exact = closest_on_segment(&o.shape, a, b);
+                match closest_within(&o.shape, a, b, dist) {
+                    Some(c) => assert_eq!(c, exact),
+                    None => {
+                        circles_skipped += 1;
+                        assert!(exact.1 > dist, "segment {a:?}–{b:?}, obstacle {j}");
+                    }
+                }
+                if surely_beyond(&o.shape, a, dist) {
+                    assert!(o.shape.sdf_grad(a, 0.0).0 > dist);
+                }
             }
         }
         assert!(skipped > 1000 && kept > 1000, "both cases occur: {skipped} skipped, {kept} kept");
+        assert!(circles_skipped > 1000, "{circles_skipped} circles skipped");
+    }
+
+    #[test]
+    fn the_squared_distance_skip_holds_at_the_boundary() {
+        // Points a rounding error either side of `radius + dist` from a circle: never skipped
+        // where the exact distance is within `dist`.
+        let circle = Shape::Circle { center: Vec2::new(0.3, -0.2), radius: 0.125 };
+        for i in 0..1000 {
+            let a = 0.0063 * i as f64;
+            let dist = 0.007;
+            for s in [-1e-15, 0.0, 1e-15] {
+                let p = Vec2::new(0.3, -0.2) + Vec2::new(a.cos(), a.sin()) * (0.125 + dist + s);
+                if surely_beyond(&circle, p, dist) {
+                    assert!(circle.sdf_grad(p, 0.0).0 > dist);
+                }
+            }
+            let far = Vec2::new(0.3, -0.2) + Vec2::new(a.cos(), a.sin()) * (0.125 + dist + 1e-6);
+            assert!(surely_beyond(&circle, far, dist));
+        }
     }
 }

@@ -19,6 +19,7 @@ impl Shape {
     }
 
     /// Signed distance and its analytic gradient, with the shape inflated by `inflate`.
+    #[inline]
     pub fn sdf_grad(&self, p: Vec2, inflate: f64) -> (f64, Vec2) {
         let (d, g) = match *self {
             Shape::Circle { center, radius } => point_circle(p, center, radius),

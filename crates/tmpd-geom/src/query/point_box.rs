@@ -10,6 +10,7 @@ fn sign(v: f64) -> f64 {
 ///
 /// Outside, the gradient points from the nearest box point to `p`; inside, along the axis of the
 /// nearest face (the SDF is not differentiable on the medial axis; there the x face wins).
+#[inline]
 pub fn point_box(p: Vec2, center: Vec2, half_extents: Vec2) -> (f64, Vec2) {
     let rel = p - center;
     let q = rel.abs() - half_extents;

@@ -3,6 +3,7 @@
 use crate::Vec2;
 
 /// Signed distance from `p` to the circle (negative inside) and its gradient (unit outward normal).
+#[inline]
 pub fn point_circle(p: Vec2, center: Vec2, radius: f64) -> (f64, Vec2) {
     let d = p - center;
     let n = d.norm();
