@@ -1,5 +1,6 @@
 //! Simulation speed: a 200-particle cable, 2.2 m paid out, wrapped 1.25 turns around a post by the
-//! robot. Prints the real-time factor (simulated / wall-clock seconds) and substeps per second.
+//! robot, frictionless and with Coulomb friction (μ = 0.3 at the 8 passes `tmpd tether-sim --mu`
+//! uses). Prints the real-time factor (simulated / wall-clock seconds) and substeps per second.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::f64::consts::PI;
@@ -14,26 +15,29 @@ fn bench(c: &mut Criterion) {
         let a = PI - 2.5 * PI * k as f64 / 200.0;
         Vec2::new(0.45 * a.cos(), 0.45 * a.sin())
     }));
-    let cfg = CableConfig::default();
-    let r = simulate(&scene, &path, &[], &cfg, &mut |_| {}).expect("simulation");
-    let r = &r[0];
-    eprintln!(
-        "cable {} particles, length {:.2} m, {} substeps, {:.2} s simulated in {:.4} s: {:.0}x real time, {:.0} substeps/s (agrees {}, hausdorff {:.4})",
-        cfg.particles,
-        r.cable_length,
-        r.steps,
-        r.sim_time_s,
-        r.wall_time_s,
-        r.sim_time_s / r.wall_time_s,
-        r.steps as f64 / r.wall_time_s,
-        r.agrees,
-        r.hausdorff
-    );
+    let frictionless = CableConfig::default();
+    let friction = CableConfig { friction: 0.3, iterations: CableConfig::FRICTION_PASSES, ..frictionless.clone() };
     let mut g = c.benchmark_group("cable");
     g.sample_size(10);
-    g.bench_function("wrap_2m_200_particles", |b| {
-        b.iter(|| simulate(black_box(&scene), &path, &[], &cfg, &mut |_| {}).expect("simulation"))
-    });
+    for (name, cfg) in [("wrap_2m_200_particles", &frictionless), ("wrap_2m_200_particles_mu_0.3", &friction)] {
+        let r = simulate(&scene, &path, &[], cfg, &mut |_| {}).expect("simulation");
+        let r = &r[0];
+        eprintln!(
+            "{name}: cable {} particles, length {:.2} m, {} substeps, {:.2} s simulated in {:.4} s: {:.0}x real time, {:.0} substeps/s (agrees {}, hausdorff {:.4})",
+            cfg.particles,
+            r.cable_length,
+            r.steps,
+            r.sim_time_s,
+            r.wall_time_s,
+            r.sim_time_s / r.wall_time_s,
+            r.steps as f64 / r.wall_time_s,
+            r.agrees,
+            r.hausdorff
+        );
+        g.bench_function(name, |b| {
+            b.iter(|| simulate(black_box(&scene), &path, &[], cfg, &mut |_| {}).expect("simulation"))
+        });
+    }
     g.finish();
 }
 

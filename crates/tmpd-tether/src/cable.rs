@@ -644,7 +644,8 @@ mod tests {
         // middle, so odd and even counts differ), two shapes each: a zig-zag whose every other
         // segment is slack, and a bent line whose segments are all stretched (so every row is
         // coupled to its neighbours); both ends pinned, then the base free.
-        let zigzag = |i: usize| Vec2::new(0.013 * i as f64, if i.is_multiple_of(2) { 0.0 } else { 0.004 + 0.001 * i as f64 });
+        let zigzag =
+            |i: usize| Vec2::new(0.013 * i as f64, if i.is_multiple_of(2) { 0.0 } else { 0.004 + 0.001 * i as f64 });
         let bent = |i: usize| {
             let a = 0.3 * i as f64;
             Vec2::new(0.1 * a.sin(), 0.1 * (1.0 - a.cos()) + 0.002 * (i % 3) as f64)
