@@ -85,6 +85,9 @@ struct State {
     /// The tether snags or runs over its length here (found from a goal path through it), so
     /// every path on from it does too: it and what follows it are not expanded.
     dead: bool,
+    /// Upper bounds on the taut length and wrap angle of its tether ([`SleeveTethers`]; infinite:
+    /// none known).
+    bound: (f64, f64),
 }
 
 /// The states from the root to `si`.
@@ -102,13 +105,38 @@ fn chain(states: &[State], si: u32) -> Vec<u32> {
 /// The length budget and the capstan veto over a branching search's tethers, one per sleeve
 /// ([`SleeveArena`](tmpd_topo::SleeveArena) id): states of one exact class from one root have
 /// the same taut tether but for its last piece, to the state's point in the sleeve's last
-/// triangle, so a state costs a reading of its sleeve's tether and a new sleeve one copy of its
-/// parent's, however many states share it.
+/// triangle, so a state costs a reading of its sleeve's tether, and a sleeve one copy of its
+/// parent sleeve's, made when first read.
+///
+/// Most states need no reading: a straight move of length δ whose every point is at least `c`
+/// from every obstacle lengthens the taut tether by at most δ and turns its wrap angle by at
+/// most δ / c (only its last free piece moves, from its last contact, which lies on an
+/// obstacle, and its direction turns by at most δ / c; contacts that come or go do so at a bend
+/// of zero). A state's bounds are its parent's plus those of the move; where they keep within
+/// the limits the state is within them, and it is read only where they do not (its bounds then
+/// the reading plus [`BOUND_SLACK`], for the drawing's rounding of circles).
 struct SleeveTethers {
     tethers: Vec<Option<TetherState>>,
+    /// How each sleeve without a tether yet was entered: a straight move from a point of its
+    /// parent sleeve (its tether's end anywhere in that sleeve's last triangle) to a point of it.
+    entry: Vec<Option<(u32, Vec2, Vec2)>>,
     limit: Option<f64>,
     capstan: Option<CapstanVeto>,
+    /// States whose bounds kept them within the limits, and states refused (unit tests count them).
+    #[cfg(test)]
+    skipped: usize,
+    #[cfg(test)]
+    refused: usize,
 }
+
+/// Slack on a reading's length and wrap angle before they bound the states that follow it: the
+/// drawing splits a chord that dips into a circle by more than its sagitta (4 × 10⁻⁵ m), which
+/// moves its wrap angle by far less than 0.1 rad and its length by far less than 10⁻⁴ m.
+const BOUND_SLACK: (f64, f64) = (1e-4, 0.1);
+
+/// How far outside its obstacle a tether's contact may lie (the triangulation's outlines are
+/// within 10⁻⁴ m of the obstacles): the clearance a move's turning bound divides by is less this.
+const CONTACT_OUTSIDE: f64 = 1e-3;
 
 impl SleeveTethers {
     /// The request's tether as that of the root sleeve, `None` without a budget or a capstan veto
@@ -125,28 +153,57 @@ impl SleeveTethers {
         }
         let mut tethers = vec![None; root as usize + 1];
         tethers[root as usize] = Some(space.search_tether(req)?);
-        Ok(Some(Self { tethers, limit, capstan }))
+        Ok(Some(Self {
+            tethers,
+            entry: Vec::new(),
+            limit,
+            capstan,
+            #[cfg(test)]
+            skipped: 0,
+            #[cfg(test)]
+            refused: 0,
+        }))
     }
 
-    /// Whether the tether of a state at `x` in sleeve `sleeve`, reached by a straight move from
-    /// `from` in sleeve `parent` (whose tether is known: it was checked), keeps within the budget
-    /// and slides.
-    fn within(&mut self, sleeve: u32, parent: u32, from: Vec2, x: Vec2) -> Result<bool, PlanError> {
-        let (s, ps) = (sleeve as usize, parent as usize);
-        if self.tethers.len() <= s {
-            self.tethers.resize(s + 1, None);
+    /// Notes a straight move from `from` in sleeve `parent` to `to` in sleeve `sleeve`: the first
+    /// one into a sleeve is how its tether will be made.
+    fn enter(&mut self, sleeve: u32, parent: u32, from: Vec2, to: Vec2) {
+        let s = sleeve as usize;
+        if sleeve == parent || self.tethers.get(s).is_some_and(Option::is_some) {
+            return;
         }
-        let t = match self.tethers[s].take() {
-            Some(t) => t,
-            None => {
-                let known = self.tethers[ps].as_ref().expect("a checked state's sleeve has a tether");
-                let mut t = known.search_copy();
-                t.extend(&[from, x])?;
-                t
+        if self.entry.len() <= s {
+            self.entry.resize(s + 1, None);
+        }
+        self.entry[s].get_or_insert((parent, from, to));
+    }
+
+    /// Whether a tether of taut length and wrap angle `lw` keeps within the limits.
+    fn allows(&self, lw: (f64, f64)) -> bool {
+        within_limits(self.limit, self.capstan, lw)
+    }
+
+    /// The taut length and wrap angle of the tether of a state at `x` in sleeve `sleeve`,
+    /// making the tethers of the sleeves it was entered through that have none yet.
+    fn read(&mut self, sleeve: u32, x: Vec2) -> Result<(f64, f64), PlanError> {
+        let mut missing = Vec::new();
+        let mut s = sleeve;
+        while self.tethers.get(s as usize).is_none_or(Option::is_none) {
+            let entered = self.entry.get(s as usize).copied().flatten();
+            let (parent, from, to) = entered.expect("every sleeve a state reached was entered");
+            missing.push((s, parent, from, to));
+            s = parent;
+        }
+        for (s, parent, from, to) in missing.into_iter().rev() {
+            let mut t = self.tethers[parent as usize].as_ref().expect("made in order").search_copy();
+            t.extend(&[from, to])?;
+            if self.tethers.len() <= s as usize {
+                self.tethers.resize(s as usize + 1, None);
             }
-        };
-        let t = self.tethers[s].insert(t);
-        let (length, wrap) = match t.length_and_wrap_at(x) {
+            self.tethers[s as usize] = Some(t);
+        }
+        let t = self.tethers[sleeve as usize].as_ref().expect("just made");
+        Ok(match t.length_and_wrap_at(x) {
             Some(lw) => lw,
             // `x` is in the sleeve's last triangle by construction; were it not, the moved copy.
             None => {
@@ -154,9 +211,38 @@ impl SleeveTethers {
                 c.extend(&[x])?;
                 c.length_and_wrap()
             }
-        };
-        Ok(within_limits(self.limit, self.capstan, (length, wrap)))
+        })
     }
+
+    /// Whether the state `si` keeps within the limits: by its bounds, or else by a reading (which
+    /// then becomes its bounds).
+    fn check(&mut self, states: &mut [State], si: usize, x: Vec2) -> Result<bool, PlanError> {
+        if self.allows(states[si].bound) {
+            // Unit tests read every state anyway, to see that the bounds hold.
+            #[cfg(test)]
+            {
+                let (length, wrap) = self.read(states[si].sleeve, x)?;
+                let b = states[si].bound;
+                assert!(length <= b.0 && wrap <= b.1, "({length}, {wrap}) over the bounds {b:?} at {x:?}");
+                self.skipped += 1;
+            }
+            return Ok(true);
+        }
+        let (length, wrap) = self.read(states[si].sleeve, x)?;
+        states[si].bound = (length + BOUND_SLACK.0, wrap + BOUND_SLACK.1);
+        #[cfg(test)]
+        {
+            self.refused += usize::from(!self.allows((length, wrap)));
+        }
+        Ok(self.allows((length, wrap)))
+    }
+}
+
+/// Bounds after a straight move of length `step` whose points are all `clearance` from the
+/// obstacles ([`SleeveTethers`]).
+fn bound_after(bound: (f64, f64), step: f64, clearance: f64) -> (f64, f64) {
+    let c = clearance - CONTACT_OUTSIDE;
+    if c > 0.0 { (bound.0 + step, bound.1 + step / c) } else { (f64::INFINITY, f64::INFINITY) }
 }
 
 impl Planner for TopoAstar {
@@ -196,7 +282,9 @@ impl Planner for TopoAstar {
             Some(a) => a.root(req.start)?,
             None => 0,
         };
-        let mut states = vec![State { cell: (0, 0), parent: u32::MAX, g: 0.0, sleeve: root_sleeve, dead: false }];
+        let unbounded = (f64::INFINITY, f64::INFINITY);
+        let mut states =
+            vec![State { cell: (0, 0), parent: u32::MAX, g: 0.0, sleeve: root_sleeve, dead: false, bound: unbounded }];
         // Under a length budget or a capstan veto with the exact key, one tether per sleeve (its
         // robot anywhere in the sleeve's last triangle) gives every state's tether: a state is
         // checked as it is expanded, and one that snags is never expanded.
@@ -214,7 +302,9 @@ impl Planner for TopoAstar {
         let h = |p: Vec2| p.dist(req.goal);
         open.push(Reverse((h(req.start).to_bits(), 0u32)));
         let mut w = vec![0.0; m];
-        let mut edge_ok: HashMap<((i32, i32), usize), bool> = HashMap::new();
+        // Per lattice edge, its clearance: `segment_sdf` at the robot radius, −∞ out of bounds (so
+        // free where ≥ 0, as `segment_is_free`).
+        let mut edge_clearance: HashMap<((i32, i32), usize), f64> = HashMap::new();
         let mut it = 0;
         while let Some(Reverse((_, si))) = open.pop() {
             if clock.should_stop(it) {
@@ -232,10 +322,8 @@ impl Planner for TopoAstar {
                 continue;
             }
             let p = pos(cell);
-            // The move that made this state (none for the root).
-            let (from_cell, from_sleeve) = states.get(parent as usize).map_or((cell, sleeve), |s| (s.cell, s.sleeve));
             if let Some(t) = &mut tethers
-                && !t.within(sleeve, from_sleeve, pos(from_cell), p)?
+                && !t.check(&mut states, si as usize, p)?
             {
                 states[si as usize].dead = true;
                 banned.insert((cell, Box::new([sleeve as i32])));
@@ -262,7 +350,14 @@ impl Planner for TopoAstar {
                     let over = match (&mut tethers, &mut arena) {
                         (Some(t), Some(a)) => {
                             let goal_sleeve = a.step(sleeve, p, req.goal)?;
-                            (!t.within(goal_sleeve, sleeve, p, req.goal)?).then_some(ids.len())
+                            t.enter(goal_sleeve, sleeve, p, req.goal);
+                            let clearance = scene.segment_sdf(p, req.goal, r).0 + r;
+                            let bound = bound_after(states[si as usize].bound, p.dist(req.goal), clearance);
+                            let ok = t.allows(bound) || {
+                                let read = t.read(goal_sleeve, req.goal)?;
+                                t.allows(read)
+                            };
+                            (!ok).then_some(ids.len())
                         }
                         _ => first_vertex_over_tether_limits(req, &mut self.space, limit, capstan, &path)?,
                     };
@@ -289,8 +384,11 @@ impl Planner for TopoAstar {
             for (d, &(dx, dy)) in MOVES.iter().enumerate() {
                 let nc = (cell.0 + dx, cell.1 + dy);
                 let q = pos(nc);
-                let free = *edge_ok.entry((cell, d)).or_insert_with(|| scene.segment_is_free(p, q, r));
-                if !free {
+                let clearance = *edge_clearance.entry((cell, d)).or_insert_with(|| {
+                    let inside = scene.bounds.contains(p, r) && scene.bounds.contains(q, r);
+                    if inside { scene.segment_sdf(p, q, r).0 } else { f64::NEG_INFINITY }
+                });
+                if clearance < 0.0 {
                     continue;
                 }
                 let mut nc_cr = cr.clone();
@@ -317,8 +415,12 @@ impl Planner for TopoAstar {
                 if *entry != u32::MAX && states[*entry as usize].g <= ng + 1e-12 {
                     continue;
                 }
+                if let Some(t) = &mut tethers {
+                    t.enter(nsleeve, sleeve, p, q);
+                }
+                let bound = bound_after(states[si as usize].bound, p.dist(q), clearance + r);
                 let id = states.len() as u32;
-                states.push(State { cell: nc, parent: si, g: ng, sleeve: nsleeve, dead: false });
+                states.push(State { cell: nc, parent: si, g: ng, sleeve: nsleeve, dead: false, bound });
                 crossings.extend_from_slice(&nc_cr);
                 if *entry != u32::MAX {
                     // Superseded: mark the old state stale.
@@ -329,5 +431,82 @@ impl Planner for TopoAstar {
             }
         }
         Err(PlanError::SearchExhausted { expanded: it, states: states.len() })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use tmpd_geom::{Bounds, Obstacle, Scene};
+    use tmpd_topo::FreeSpace;
+
+    /// States kept within the limits by their bounds alone, and states refused, over this
+    /// module's searches.
+    static SKIPPED: AtomicUsize = AtomicUsize::new(0);
+    static REFUSED: AtomicUsize = AtomicUsize::new(0);
+
+    impl Drop for SleeveTethers {
+        fn drop(&mut self) {
+            SKIPPED.fetch_add(self.skipped, Ordering::Relaxed);
+            REFUSED.fetch_add(self.refused, Ordering::Relaxed);
+        }
+    }
+
+    #[test]
+    fn the_bounds_that_spare_a_reading_hold_and_give_the_same_search() {
+        // Random scenes of circles and boxes, a history that wanders among them, a capstan veto
+        // and a length budget that both bind: every state the bounds keep within the limits is
+        // read all the same ([`SleeveTethers::check`] under `cfg(test)`) and must be within them.
+        let mut k = 7u64;
+        let mut uniform = move || {
+            k = k.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (k >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut plans = 0;
+        for _ in 0..12 {
+            let obstacles: Vec<Obstacle> = (0..10)
+                .map(|i| {
+                    let c = Vec2::new(1.6 * uniform() - 0.8, 1.6 * uniform() - 0.8);
+                    let h = 0.04 + 0.08 * uniform();
+                    if i % 3 == 2 { Obstacle::rect(c, Vec2::new(h, 0.7 * h)) } else { Obstacle::circle(c, h) }
+                })
+                .collect();
+            let scene = Scene::new(Bounds::square(1.0), obstacles);
+            let free = |p: Vec2| scene.point_is_free(p, 0.06);
+            let mut points: Vec<Vec2> = Vec::new();
+            while points.len() < 7 {
+                let p = Vec2::new(1.8 * uniform() - 0.9, 1.8 * uniform() - 0.9);
+                if free(p) && points.last().is_none_or(|&q| scene.segment_is_free(q, p, 0.02)) {
+                    points.push(p);
+                }
+            }
+            let space = Arc::new(FreeSpace::new(&scene).unwrap());
+            let tether = TetherState::from_path(space, &points[..6]).unwrap();
+            let (length, wrap) = tether.length_and_wrap();
+            let capstan = CapstanVeto { mu: 0.3, max_ratio: (0.3 * (wrap + 1.0)).exp() };
+            let cfg = TopoAstarConfig {
+                resolution: 0.02,
+                tether_length: Some(length + 2.0),
+                capstan: Some(capstan),
+                ..Default::default()
+            };
+            let req = PlanRequest {
+                scene: &scene,
+                robot_radius: 0.02,
+                start: points[5],
+                goal: points[6],
+                tether: Some(&tether),
+            };
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+            if TopoAstar::new(cfg).plan(&req, &StopCondition::time(60.0), &mut rng).is_ok() {
+                plans += 1;
+            }
+        }
+        let (skipped, refused) = (SKIPPED.load(Ordering::Relaxed), REFUSED.load(Ordering::Relaxed));
+        assert!(plans >= 6, "{plans} of 12 searches found a path");
+        assert!(skipped > 1000 && refused > 10, "{skipped} states spared a reading, {refused} refused");
     }
 }
