@@ -115,6 +115,124 @@ pub(crate) fn first_vertex_over_tether_limits(
     Ok(None)
 }
 
+/// Upper bounds on the taut length and wrap angle of a tether after a straight move of length
+/// `step` whose every point is `clearance` or more from every obstacle, from bounds before it: a
+/// search that checks the length budget or the capstan veto at every state reads a state's
+/// tether only where the bounds cannot keep it within the limits. The move lengthens the taut
+/// tether by at most `step` (the taut tether before, then the move, is a path of its class) and
+/// turns its wrap angle by at most `step / clearance`: only its last free piece moves, from the
+/// last contact, which lies on an obstacle (within [`CONTACT_OUTSIDE`]), so its direction turns
+/// by at most that; contacts that come or go do so at a bend of zero.
+pub(crate) fn bound_after(bound: (f64, f64), step: f64, clearance: f64) -> (f64, f64) {
+    let c = clearance - CONTACT_OUTSIDE;
+    if c > 0.0 { (bound.0 + step, bound.1 + step / c) } else { (f64::INFINITY, f64::INFINITY) }
+}
+
+/// A reading's taut length and wrap angle as bounds for the moves after it: the drawing splits a
+/// chord that dips into a circle by more than its sagitta (4 × 10⁻⁵ m), which moves the wrap by
+/// far less than 0.1 rad and the length by far less than 10⁻⁴ m.
+pub(crate) fn with_slack((length, wrap): (f64, f64)) -> (f64, f64) {
+    (length + 1e-4, wrap + 0.1)
+}
+
+/// How far outside its obstacle a tether's contact may lie (the triangulation's outlines are
+/// within 10⁻⁴ m of the obstacles).
+const CONTACT_OUTSIDE: f64 = 1e-3;
+
+/// Test cases for [`bound_after`]'s searches: random scenes, a history that wanders among their
+/// obstacles, and a length budget and capstan veto that bind; and the audit the searches run
+/// under `cfg(test)`.
+#[cfg(test)]
+pub(crate) mod bound_cases {
+    use super::*;
+    use crate::PlanRequest;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use tmpd_geom::{Bounds, Obstacle};
+
+    /// One query: the scene, the tether's history, the goal and the limits.
+    pub struct Case {
+        pub scene: Scene,
+        pub tether: TetherState,
+        pub goal: Vec2,
+        pub budget: f64,
+        pub capstan: CapstanVeto,
+    }
+
+    impl Case {
+        pub fn request(&self, robot_radius: f64) -> PlanRequest<'_> {
+            let start = self.tether.end();
+            PlanRequest { scene: &self.scene, robot_radius, start, goal: self.goal, tether: Some(&self.tether) }
+        }
+    }
+
+    /// `n` cases: ten circles and boxes each, a history of five moves, a budget 2 m over the
+    /// tether's length and a veto at 1 rad over its wrap angle (μ = 0.3).
+    pub fn cases(n: usize) -> Vec<Case> {
+        let mut k = 7u64;
+        let mut uniform = move || {
+            k = k.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (k >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..n)
+            .map(|_| {
+                let obstacles: Vec<Obstacle> = (0..10)
+                    .map(|i| {
+                        let c = Vec2::new(1.6 * uniform() - 0.8, 1.6 * uniform() - 0.8);
+                        let h = 0.04 + 0.08 * uniform();
+                        if i % 3 == 2 { Obstacle::rect(c, Vec2::new(h, 0.7 * h)) } else { Obstacle::circle(c, h) }
+                    })
+                    .collect();
+                let scene = Scene::new(Bounds::square(1.0), obstacles);
+                let mut points: Vec<Vec2> = Vec::new();
+                while points.len() < 7 {
+                    let p = Vec2::new(1.8 * uniform() - 0.9, 1.8 * uniform() - 0.9);
+                    if scene.point_is_free(p, 0.06) && points.last().is_none_or(|&q| scene.segment_is_free(q, p, 0.02))
+                    {
+                        points.push(p);
+                    }
+                }
+                let space = Arc::new(FreeSpace::new(&scene).expect("a valid scene"));
+                let tether = TetherState::from_path(space, &points[..6]).expect("a free history");
+                let (length, wrap) = tether.length_and_wrap();
+                let capstan = CapstanVeto { mu: 0.3, max_ratio: (0.3 * (wrap + 1.0)).exp() };
+                Case { scene, tether, goal: points[6], budget: length + 2.0, capstan }
+            })
+            .collect()
+    }
+
+    /// What a planner's audit saw (over the test binary's run).
+    pub struct Audit {
+        spared: AtomicUsize,
+        refused: AtomicUsize,
+    }
+
+    pub static TOPO_ASTAR: Audit = Audit::new();
+    pub static TOPO_RRT: Audit = Audit::new();
+
+    impl Audit {
+        const fn new() -> Self {
+            Self { spared: AtomicUsize::new(0), refused: AtomicUsize::new(0) }
+        }
+
+        /// A reading of a state its bounds kept within the limits: within those bounds.
+        pub fn spared(&self, (length, wrap): (f64, f64), bound: (f64, f64)) {
+            assert!(length <= bound.0 && wrap <= bound.1, "({length}, {wrap}) over the bounds {bound:?}");
+            self.spared.fetch_add(1, Ordering::Relaxed);
+        }
+
+        /// Counts a reading that refused a state.
+        pub fn read(&self, refused: bool) {
+            self.refused.fetch_add(usize::from(refused), Ordering::Relaxed);
+        }
+
+        /// At least this many spared states and refusals were seen.
+        pub fn assert_exercised(&self, spared: usize, refused: usize) {
+            let (s, r) = (self.spared.load(Ordering::Relaxed), self.refused.load(Ordering::Relaxed));
+            assert!(s >= spared && r >= refused, "{s} states spared a reading, {r} refused");
+        }
+    }
+}
+
 /// The triangulated free space of the last scene a planner saw, rebuilt when the scene changes.
 #[derive(Debug, Default)]
 pub(crate) struct SpaceCache(Option<(Scene, Arc<FreeSpace>)>);

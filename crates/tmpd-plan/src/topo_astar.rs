@@ -6,7 +6,9 @@
 //! `W_hist + turns(p) − turns(start) + Σ cut crossings`, and the crossings are integer counts
 //! updated by sign tests.
 
-use crate::planner::{SpaceCache, check_capstan, check_tether_length, first_vertex_over_tether_limits};
+use crate::planner::{
+    SpaceCache, bound_after, check_capstan, check_tether_length, first_vertex_over_tether_limits, with_slack,
+};
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -108,13 +110,9 @@ fn chain(states: &[State], si: u32) -> Vec<u32> {
 /// triangle, so a state costs a reading of its sleeve's tether, and a sleeve one copy of its
 /// parent sleeve's, made when first read.
 ///
-/// Most states need no reading: a straight move of length δ whose every point is at least `c`
-/// from every obstacle lengthens the taut tether by at most δ and turns its wrap angle by at
-/// most δ / c (only its last free piece moves, from its last contact, which lies on an
-/// obstacle, and its direction turns by at most δ / c; contacts that come or go do so at a bend
-/// of zero). A state's bounds are its parent's plus those of the move; where they keep within
-/// the limits the state is within them, and it is read only where they do not (its bounds then
-/// the reading plus [`BOUND_SLACK`], for the drawing's rounding of circles).
+/// Most states need no reading: a state's bounds ([`bound_after`]) are its parent's plus those
+/// of the move; where they keep within the limits the state is within them, and it is read only
+/// where they do not (its bounds then the reading's, [`with_slack`]).
 struct SleeveTethers {
     tethers: Vec<Option<TetherState>>,
     /// How each sleeve without a tether yet was entered: a straight move from a point of its
@@ -122,21 +120,7 @@ struct SleeveTethers {
     entry: Vec<Option<(u32, Vec2, Vec2)>>,
     limit: Option<f64>,
     capstan: Option<CapstanVeto>,
-    /// States whose bounds kept them within the limits, and states refused (unit tests count them).
-    #[cfg(test)]
-    skipped: usize,
-    #[cfg(test)]
-    refused: usize,
 }
-
-/// Slack on a reading's length and wrap angle before they bound the states that follow it: the
-/// drawing splits a chord that dips into a circle by more than its sagitta (4 × 10⁻⁵ m), which
-/// moves its wrap angle by far less than 0.1 rad and its length by far less than 10⁻⁴ m.
-const BOUND_SLACK: (f64, f64) = (1e-4, 0.1);
-
-/// How far outside its obstacle a tether's contact may lie (the triangulation's outlines are
-/// within 10⁻⁴ m of the obstacles): the clearance a move's turning bound divides by is less this.
-const CONTACT_OUTSIDE: f64 = 1e-3;
 
 impl SleeveTethers {
     /// The request's tether as that of the root sleeve, `None` without a budget or a capstan veto
@@ -153,16 +137,7 @@ impl SleeveTethers {
         }
         let mut tethers = vec![None; root as usize + 1];
         tethers[root as usize] = Some(space.search_tether(req)?);
-        Ok(Some(Self {
-            tethers,
-            entry: Vec::new(),
-            limit,
-            capstan,
-            #[cfg(test)]
-            skipped: 0,
-            #[cfg(test)]
-            refused: 0,
-        }))
+        Ok(Some(Self { tethers, entry: Vec::new(), limit, capstan }))
     }
 
     /// Notes a straight move from `from` in sleeve `parent` to `to` in sleeve `sleeve`: the first
@@ -220,29 +195,15 @@ impl SleeveTethers {
         if self.allows(states[si].bound) {
             // Unit tests read every state anyway, to see that the bounds hold.
             #[cfg(test)]
-            {
-                let (length, wrap) = self.read(states[si].sleeve, x)?;
-                let b = states[si].bound;
-                assert!(length <= b.0 && wrap <= b.1, "({length}, {wrap}) over the bounds {b:?} at {x:?}");
-                self.skipped += 1;
-            }
+            crate::planner::bound_cases::TOPO_ASTAR.spared(self.read(states[si].sleeve, x)?, states[si].bound);
             return Ok(true);
         }
         let (length, wrap) = self.read(states[si].sleeve, x)?;
-        states[si].bound = (length + BOUND_SLACK.0, wrap + BOUND_SLACK.1);
+        states[si].bound = with_slack((length, wrap));
         #[cfg(test)]
-        {
-            self.refused += usize::from(!self.allows((length, wrap)));
-        }
+        crate::planner::bound_cases::TOPO_ASTAR.read(!self.allows((length, wrap)));
         Ok(self.allows((length, wrap)))
     }
-}
-
-/// Bounds after a straight move of length `step` whose points are all `clearance` from the
-/// obstacles ([`SleeveTethers`]).
-fn bound_after(bound: (f64, f64), step: f64, clearance: f64) -> (f64, f64) {
-    let c = clearance - CONTACT_OUTSIDE;
-    if c > 0.0 { (bound.0 + step, bound.1 + step / c) } else { (f64::INFINITY, f64::INFINITY) }
 }
 
 impl Planner for TopoAstar {
@@ -437,76 +398,28 @@ impl Planner for TopoAstar {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::planner::bound_cases;
     use rand::SeedableRng;
-    use std::sync::Arc;
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    use tmpd_geom::{Bounds, Obstacle, Scene};
-    use tmpd_topo::FreeSpace;
-
-    /// States kept within the limits by their bounds alone, and states refused, over this
-    /// module's searches.
-    static SKIPPED: AtomicUsize = AtomicUsize::new(0);
-    static REFUSED: AtomicUsize = AtomicUsize::new(0);
-
-    impl Drop for SleeveTethers {
-        fn drop(&mut self) {
-            SKIPPED.fetch_add(self.skipped, Ordering::Relaxed);
-            REFUSED.fetch_add(self.refused, Ordering::Relaxed);
-        }
-    }
 
     #[test]
-    fn the_bounds_that_spare_a_reading_hold_and_give_the_same_search() {
-        // Random scenes of circles and boxes, a history that wanders among them, a capstan veto
-        // and a length budget that both bind: every state the bounds keep within the limits is
-        // read all the same ([`SleeveTethers::check`] under `cfg(test)`) and must be within them.
-        let mut k = 7u64;
-        let mut uniform = move || {
-            k = k.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (k >> 11) as f64 / (1u64 << 53) as f64
-        };
+    fn the_bounds_that_spare_a_reading_hold() {
+        // Every state the bounds keep within the limits is read all the same
+        // ([`SleeveTethers::check`] under `cfg(test)`) and must be within its bounds, so the
+        // search is the one that reads every state.
         let mut plans = 0;
-        for _ in 0..12 {
-            let obstacles: Vec<Obstacle> = (0..10)
-                .map(|i| {
-                    let c = Vec2::new(1.6 * uniform() - 0.8, 1.6 * uniform() - 0.8);
-                    let h = 0.04 + 0.08 * uniform();
-                    if i % 3 == 2 { Obstacle::rect(c, Vec2::new(h, 0.7 * h)) } else { Obstacle::circle(c, h) }
-                })
-                .collect();
-            let scene = Scene::new(Bounds::square(1.0), obstacles);
-            let free = |p: Vec2| scene.point_is_free(p, 0.06);
-            let mut points: Vec<Vec2> = Vec::new();
-            while points.len() < 7 {
-                let p = Vec2::new(1.8 * uniform() - 0.9, 1.8 * uniform() - 0.9);
-                if free(p) && points.last().is_none_or(|&q| scene.segment_is_free(q, p, 0.02)) {
-                    points.push(p);
-                }
-            }
-            let space = Arc::new(FreeSpace::new(&scene).unwrap());
-            let tether = TetherState::from_path(space, &points[..6]).unwrap();
-            let (length, wrap) = tether.length_and_wrap();
-            let capstan = CapstanVeto { mu: 0.3, max_ratio: (0.3 * (wrap + 1.0)).exp() };
+        for case in bound_cases::cases(12) {
             let cfg = TopoAstarConfig {
                 resolution: 0.02,
-                tether_length: Some(length + 2.0),
-                capstan: Some(capstan),
+                tether_length: Some(case.budget),
+                capstan: Some(case.capstan),
                 ..Default::default()
             };
-            let req = PlanRequest {
-                scene: &scene,
-                robot_radius: 0.02,
-                start: points[5],
-                goal: points[6],
-                tether: Some(&tether),
-            };
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-            if TopoAstar::new(cfg).plan(&req, &StopCondition::time(60.0), &mut rng).is_ok() {
-                plans += 1;
-            }
+            plans += usize::from(
+                TopoAstar::new(cfg).plan(&case.request(0.02), &StopCondition::time(60.0), &mut rng).is_ok(),
+            );
         }
-        let (skipped, refused) = (SKIPPED.load(Ordering::Relaxed), REFUSED.load(Ordering::Relaxed));
         assert!(plans >= 6, "{plans} of 12 searches found a path");
-        assert!(skipped > 1000 && refused > 10, "{skipped} states spared a reading, {refused} refused");
+        bound_cases::TOPO_ASTAR.assert_exercised(1000, 10);
     }
 }

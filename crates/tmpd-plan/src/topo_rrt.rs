@@ -4,11 +4,13 @@
 //! Windings add over concatenation and the taut tether has the history's winding, so each node
 //! keeps the winding vector of its branch and the veto is `max |W_hist + W_branch| < W_th`: exact,
 //! with no taut tether computed in the loop. A tether length budget and the capstan veto are
-//! checked lazily, on the branches that reach the goal: each node's tether is made when a branch
-//! through it is first checked and kept for the next, and the first node where the tether breaks
-//! either is pruned with its subtree (every branch through it breaks it there) as the tree grows on.
+//! checked lazily, on the branches that reach the goal: each node's bounds on its tether's length
+//! and wrap angle are made when a branch through it is first checked and kept for the next (its
+//! tether read only where the bounds from the last reading up the branch cannot keep it within
+//! the limits), and the first node where the tether breaks either is pruned with its subtree
+//! (every branch through it breaks it there) as the tree grows on.
 
-use crate::planner::{SpaceCache, check_capstan, check_tether_length};
+use crate::planner::{SpaceCache, bound_after, check_capstan, check_tether_length, with_slack};
 use crate::rrt_connect::sample_in_bounds;
 use crate::tree::{Tree, steer};
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
@@ -112,10 +114,14 @@ impl Planner for TopoRrt {
         for restart in 0..=self.cfg.restarts {
             let mut tree = Tree::new(req.start);
             let mut wind: Vec<f64> = vec![0.0; m]; // node-major winding vectors of the branches
-            // Under a length budget or a capstan veto, the tethers of the nodes checked so far.
+            // Under a length budget or a capstan veto, per node: its tether where one was read,
+            // and bounds on its length and wrap angle (infinite: not checked yet).
             let mut tethers: Vec<Option<TetherState>> = Vec::new();
+            let mut bounds: Vec<(f64, f64)> = Vec::new();
             if checked {
-                tethers.push(Some(self.space.search_tether(req)?));
+                let root = self.space.search_tether(req)?;
+                bounds.push(with_slack(root.length_and_wrap()));
+                tethers.push(Some(root));
             }
             for _ in 0..self.cfg.iterations {
                 if clock.should_stop(it) {
@@ -139,11 +145,12 @@ impl Planner for TopoRrt {
                 wind.extend_from_slice(&w);
                 if checked {
                     tethers.push(None);
+                    bounds.push((f64::INFINITY, f64::INFINITY));
                 }
                 if to.dist(req.goal) <= step && req.scene.segment_is_free(to, req.goal, r) {
                     add_segment_winding(to, req.goal, &centers, &mut w);
                     if !veto.allows_sum(&base, &w)
-                        || checked && !branch_within(&mut tree, &mut tethers, i, req.goal, limit, capstan)?
+                        || checked && !branch_within(&mut tree, &mut tethers, &mut bounds, i, req, limit, capstan)?
                     {
                         continue;
                     }
@@ -162,30 +169,88 @@ impl Planner for TopoRrt {
 }
 
 /// Whether the tether keeps within the limits at every node of the branch to node `i` and after
-/// the move on to `goal`. The nodes' tethers not made yet are made from their parents' and kept;
-/// the first node over a limit is pruned with its subtree (`false`).
+/// the move on to the goal. Nodes not checked yet get bounds from their parents' and the move
+/// ([`bound_after`]), and a reading where those cannot keep them within the limits; the first
+/// node over a limit is pruned with its subtree (`false`).
 fn branch_within(
     tree: &mut Tree,
     tethers: &mut [Option<TetherState>],
+    bounds: &mut [(f64, f64)],
     i: usize,
-    goal: Vec2,
+    req: &PlanRequest,
     limit: Option<f64>,
     capstan: Option<CapstanVeto>,
 ) -> Result<bool, PlanError> {
+    let allows = |lw: (f64, f64)| within_limits(limit, capstan, lw);
+    let r = req.robot_radius;
+    let after = |from: Vec2, to: Vec2, bound: (f64, f64)| {
+        bound_after(bound, from.dist(to), req.scene.segment_sdf(from, to, r).0 + r)
+    };
     let branch = tree.branch(i);
-    // The root's tether is the request's: known.
-    let known = branch.iter().rposition(|&k| tethers[k].is_some()).unwrap_or(0);
+    // The root's bounds are its reading's: known.
+    let known = branch.iter().rposition(|&k| bounds[k].0.is_finite()).unwrap_or(0);
     for w in known + 1..branch.len() {
         let (parent, k) = (branch[w - 1], branch[w]);
-        let Some(mut t) = tethers[parent].as_ref().map(TetherState::search_copy) else { return Ok(false) };
-        t.extend(&[tree.point(k)])?;
-        if !within_limits(limit, capstan, t.length_and_wrap()) {
+        let bound = after(tree.point(parent), tree.point(k), bounds[parent]);
+        if allows(bound) {
+            // Unit tests read every node anyway, to see that the bounds hold.
+            #[cfg(test)]
+            crate::planner::bound_cases::TOPO_RRT.spared(read_node(tree, tethers, &branch[..=w])?, bound);
+            bounds[k] = bound;
+            continue;
+        }
+        let read = read_node(tree, tethers, &branch[..=w])?;
+        #[cfg(test)]
+        crate::planner::bound_cases::TOPO_RRT.read(!allows(read));
+        if !allows(read) {
             tree.prune(k);
             return Ok(false);
         }
-        tethers[k] = Some(t);
+        bounds[k] = with_slack(read);
     }
-    let Some(mut t) = tethers[i].as_ref().map(TetherState::search_copy) else { return Ok(false) };
-    t.extend(&[goal])?;
-    Ok(within_limits(limit, capstan, t.length_and_wrap()))
+    if allows(after(tree.point(i), req.goal, bounds[i])) {
+        return Ok(true);
+    }
+    read_node(tree, tethers, &branch)?;
+    let mut t = tethers[i].as_ref().expect("just read").search_copy();
+    t.extend(&[req.goal])?;
+    Ok(allows(t.length_and_wrap()))
+}
+
+/// Reads the tether of the last node of `branch` (root first), made from the nearest node up
+/// the branch that has one, and keeps it.
+fn read_node(tree: &Tree, tethers: &mut [Option<TetherState>], branch: &[usize]) -> Result<(f64, f64), PlanError> {
+    let last = branch.len() - 1;
+    let from = branch.iter().rposition(|&k| tethers[k].is_some()).expect("the root has a tether");
+    if from < last {
+        let mut t = tethers[branch[from]].as_ref().expect("just found").search_copy();
+        let points: Vec<Vec2> = branch[from + 1..].iter().map(|&k| tree.point(k)).collect();
+        t.extend(&points)?;
+        tethers[branch[last]] = Some(t);
+    }
+    Ok(tethers[branch[last]].as_ref().expect("just made").length_and_wrap())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planner::bound_cases;
+    use rand::SeedableRng;
+
+    #[test]
+    fn the_bounds_that_spare_a_reading_hold() {
+        // Every node the bounds keep within the limits is read all the same (`branch_within`
+        // under `cfg(test)`) and must be within its bounds, so the search is the one that reads
+        // every node.
+        let mut plans = 0;
+        for (i, case) in bound_cases::cases(12).iter().enumerate() {
+            let cfg =
+                TopoRrtConfig { tether_length: Some(case.budget), capstan: Some(case.capstan), ..Default::default() };
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(i as u64);
+            plans +=
+                usize::from(TopoRrt::new(cfg).plan(&case.request(0.02), &StopCondition::time(60.0), &mut rng).is_ok());
+        }
+        assert!(plans >= 6, "{plans} of 12 searches found a path");
+        bound_cases::TOPO_RRT.assert_exercised(100, 5);
+    }
 }
