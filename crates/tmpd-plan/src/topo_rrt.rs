@@ -40,7 +40,8 @@ pub struct TopoRrtConfig {
     pub veto: VetoMode,
     /// Tether length budget (`None`: none): the taut tether of history ∪ every prefix of the path
     /// stays within it. Checked at every vertex of a branch that reaches the goal (each node's
-    /// tether made once, on the first branch through it); the first node over the budget is
+    /// bounds made once, on the first branch through it, and its tether read only where they do
+    /// not suffice); the first node over the budget is
     /// pruned with its subtree. (A veto at the goal alone, without the pruning, fails: the one
     /// tree reaches the goal's region by one class only.)
     pub tether_length: Option<f64>,
