@@ -5,8 +5,10 @@
 //! planner it reports the median over the steps of `both / winding`, beside the medians of the
 //! times themselves, and the median over the steps where both made the same search (the same path
 //! after the same number of iterations: the cost of the checks alone):
-//! `cargo run --release -p tmpd-bench --example veto_cost -- DIR OUT.json [REPS]`
-//! (e.g. `docs/results/capstan-veto/topology-winding docs/results/capstan-veto/cost/paired.json`).
+//! `cargo run --release -p tmpd-bench --example veto_cost -- DIR OUT.json [REPS [PLANNERS]]`
+//! (e.g. `docs/results/capstan-veto/topology-winding docs/results/capstan-veto/cost/paired.json`;
+//! PLANNERS, comma-separated, default `topo-astar,topo-rrt,topo-vg`: TMPD's back-end takes the
+//! veto too, e.g. on `docs/results/lifelong 1 tmpd`).
 //! The steps replayed are those the run reached with the winding veto.
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -14,7 +16,7 @@ use std::sync::Arc;
 use std::time::Instant;
 use tmpd_bench::PlannerKind;
 use tmpd_bench::lifelong::points;
-use tmpd_diffusion::VetoKind;
+use tmpd_diffusion::{DiffusionModel, Prior, VetoKind};
 use tmpd_geom::{Scene, Vec2, derive_seed};
 use tmpd_plan::{PlanRequest, StopCondition};
 use tmpd_topo::{CapstanVeto, FreeSpace, TetherState};
@@ -27,18 +29,21 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let (dir, out, reps) = match args.as_slice() {
-        [d, o] => (d, o, 3),
-        [d, o, r] => (d, o, r.parse()?),
-        _ => return Err("usage: veto_cost DIR OUT.json [REPS]".into()),
+    let topology = [PlannerKind::TopoAstar, PlannerKind::TopoRrt, PlannerKind::TopoVg];
+    let (dir, out, reps, kinds) = match args.as_slice() {
+        [d, o] => (d, o, 3, topology.to_vec()),
+        [d, o, r] => (d, o, r.parse()?, topology.to_vec()),
+        [d, o, r, p] => (d, o, r.parse()?, p.split(',').map(str::parse).collect::<Result<Vec<PlannerKind>, _>>()?),
+        _ => return Err("usage: veto_cost DIR OUT.json [REPS [PLANNERS]]".into()),
     };
     let records = tmpd_bench::runner::read_trials(&std::path::Path::new(dir).join("trials.jsonl"))?;
     let mut report = serde_json::Map::new();
-    for kind in [PlannerKind::TopoAstar, PlannerKind::TopoRrt, PlannerKind::TopoVg] {
+    for kind in kinds {
+        let model = if kind.uses_model() { Some(Arc::new(DiffusionModel::shipped()?) as Arc<dyn Prior>) } else { None };
         let build = |veto: VetoKind| {
             let mut overrides = serde_json::Value::Null;
             kind.add_veto_kind(&mut overrides, veto, CapstanVeto::default());
-            kind.build(None, &overrides)
+            kind.build(model.clone(), &overrides)
         };
         let (mut winding, mut both) = (build(VetoKind::Winding)?, build(VetoKind::Both)?);
         let (mut ratios, mut same, mut tw, mut tb, mut failed) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), 0);
