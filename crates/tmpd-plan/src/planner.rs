@@ -128,11 +128,18 @@ pub(crate) fn bound_after(bound: (f64, f64), step: f64, clearance: f64) -> (f64,
     if c > 0.0 { (bound.0 + step, bound.1 + step / c) } else { (f64::INFINITY, f64::INFINITY) }
 }
 
-/// A reading's taut length and wrap angle as bounds for the moves after it: the drawing splits a
-/// chord that dips into a circle by more than its sagitta (4 × 10⁻⁵ m), which moves the wrap by
-/// far less than 0.1 rad and the length by far less than 10⁻⁴ m.
+/// A reading's taut length and wrap angle as bounds for the moves after it: the drawing moves a
+/// bend by up to its outlines' depth (8.5 × 10⁻⁵ m at the default settings) where the funnel
+/// gains or drops a vertex or a chord is split, which moves the wrap by far less than 0.1 rad and
+/// the length by far less than 10⁻⁴ m.
 pub(crate) fn with_slack((length, wrap): (f64, f64)) -> (f64, f64) {
     (length + 1e-4, wrap + 0.1)
+}
+
+/// Whether [`with_slack`]'s slack holds for tethers drawn on `tether`'s free space: one drawn
+/// more coarsely than the default is read at every state instead.
+pub(crate) fn bounds_hold(tether: &TetherState) -> bool {
+    tether.space().sagitta() <= tmpd_topo::FreeSpaceConfig::default().sagitta
 }
 
 /// How far outside its obstacle a tether's contact may lie (the triangulation's outlines are

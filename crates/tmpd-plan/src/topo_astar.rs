@@ -7,7 +7,8 @@
 //! updated by sign tests.
 
 use crate::planner::{
-    SpaceCache, bound_after, check_capstan, check_tether_length, first_vertex_over_tether_limits, with_slack,
+    SpaceCache, bound_after, bounds_hold, check_capstan, check_tether_length, first_vertex_over_tether_limits,
+    with_slack,
 };
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
 use rand::Rng;
@@ -120,6 +121,8 @@ struct SleeveTethers {
     entry: Vec<Option<(u32, Vec2, Vec2)>>,
     limit: Option<f64>,
     capstan: Option<CapstanVeto>,
+    /// Whether bounds may spare readings ([`bounds_hold`]).
+    bounded: bool,
 }
 
 impl SleeveTethers {
@@ -135,9 +138,11 @@ impl SleeveTethers {
         if limit.is_none() && capstan.is_none() {
             return Ok(None);
         }
+        let root_tether = space.search_tether(req)?;
+        let bounded = bounds_hold(&root_tether);
         let mut tethers = vec![None; root as usize + 1];
-        tethers[root as usize] = Some(space.search_tether(req)?);
-        Ok(Some(Self { tethers, entry: Vec::new(), limit, capstan }))
+        tethers[root as usize] = Some(root_tether);
+        Ok(Some(Self { tethers, entry: Vec::new(), limit, capstan, bounded }))
     }
 
     /// Notes a straight move from `from` in sleeve `parent` to `to` in sleeve `sleeve`: the first
@@ -156,6 +161,11 @@ impl SleeveTethers {
     /// Whether a tether of taut length and wrap angle `lw` keeps within the limits.
     fn allows(&self, lw: (f64, f64)) -> bool {
         within_limits(self.limit, self.capstan, lw)
+    }
+
+    /// Whether bounds `bound` keep a state within the limits.
+    fn bound_allows(&self, bound: (f64, f64)) -> bool {
+        self.bounded && self.allows(bound)
     }
 
     /// The taut length and wrap angle of the tether of a state at `x` in sleeve `sleeve`,
@@ -192,7 +202,7 @@ impl SleeveTethers {
     /// Whether the state `si` keeps within the limits: by its bounds, or else by a reading (which
     /// then becomes its bounds).
     fn check(&mut self, states: &mut [State], si: usize, x: Vec2) -> Result<bool, PlanError> {
-        if self.allows(states[si].bound) {
+        if self.bound_allows(states[si].bound) {
             // Unit tests read every state anyway, to see that the bounds hold.
             #[cfg(test)]
             crate::planner::bound_cases::TOPO_ASTAR.spared(self.read(states[si].sleeve, x)?, states[si].bound);
@@ -314,7 +324,7 @@ impl Planner for TopoAstar {
                             t.enter(goal_sleeve, sleeve, p, req.goal);
                             let clearance = scene.segment_sdf(p, req.goal, r).0 + r;
                             let bound = bound_after(states[si as usize].bound, p.dist(req.goal), clearance);
-                            let ok = t.allows(bound) || {
+                            let ok = t.bound_allows(bound) || {
                                 let read = t.read(goal_sleeve, req.goal)?;
                                 t.allows(read)
                             };
@@ -349,7 +359,7 @@ impl Planner for TopoAstar {
                     let inside = scene.bounds.contains(p, r) && scene.bounds.contains(q, r);
                     if inside { scene.segment_sdf(p, q, r).0 } else { f64::NEG_INFINITY }
                 });
-                if clearance < 0.0 {
+                if clearance.is_nan() || clearance < 0.0 {
                     continue;
                 }
                 let mut nc_cr = cr.clone();
@@ -421,5 +431,14 @@ mod tests {
         }
         assert!(plans >= 6, "{plans} of 12 searches found a path");
         bound_cases::TOPO_ASTAR.assert_exercised(1000, 10);
+    }
+
+    #[test]
+    fn a_coarser_drawing_than_the_slack_allows_spares_no_reading() {
+        let case = &bound_cases::cases(1)[0];
+        assert!(crate::planner::bounds_hold(&case.tether));
+        let coarse = tmpd_topo::FreeSpaceConfig { sagitta: 1e-3, depth: 2.5e-3, ..Default::default() };
+        let space = std::sync::Arc::new(tmpd_topo::FreeSpace::with_config(&case.scene, &coarse).unwrap());
+        assert!(!crate::planner::bounds_hold(&TetherState::new(space, case.tether.end()).unwrap()));
     }
 }

@@ -10,7 +10,7 @@
 //! the limits), and the first node where the tether breaks either is pruned with its subtree
 //! (every branch through it breaks it there) as the tree grows on.
 
-use crate::planner::{SpaceCache, bound_after, check_capstan, check_tether_length, with_slack};
+use crate::planner::{SpaceCache, bound_after, bounds_hold, check_capstan, check_tether_length, with_slack};
 use crate::rrt_connect::sample_in_bounds;
 use crate::tree::{Tree, steer};
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
@@ -183,6 +183,8 @@ fn branch_within(
     capstan: Option<CapstanVeto>,
 ) -> Result<bool, PlanError> {
     let allows = |lw: (f64, f64)| within_limits(limit, capstan, lw);
+    let bounded = tethers[0].as_ref().is_some_and(bounds_hold);
+    let bound_allows = |bound: (f64, f64)| bounded && allows(bound);
     let r = req.robot_radius;
     let after = |from: Vec2, to: Vec2, bound: (f64, f64)| {
         bound_after(bound, from.dist(to), req.scene.segment_sdf(from, to, r).0 + r)
@@ -193,7 +195,7 @@ fn branch_within(
     for w in known + 1..branch.len() {
         let (parent, k) = (branch[w - 1], branch[w]);
         let bound = after(tree.point(parent), tree.point(k), bounds[parent]);
-        if allows(bound) {
+        if bound_allows(bound) {
             // Unit tests read every node anyway, to see that the bounds hold.
             #[cfg(test)]
             crate::planner::bound_cases::TOPO_RRT.spared(read_node(tree, tethers, &branch[..=w])?, bound);
@@ -209,7 +211,7 @@ fn branch_within(
         }
         bounds[k] = with_slack(read);
     }
-    if allows(after(tree.point(i), req.goal, bounds[i])) {
+    if bound_allows(after(tree.point(i), req.goal, bounds[i])) {
         return Ok(true);
     }
     read_node(tree, tethers, &branch)?;

@@ -191,6 +191,11 @@ impl FreeSpace {
         self.verts.len()
     }
 
+    /// The chord error its tethers are drawn with (`FreeSpaceConfig::sagitta`).
+    pub fn sagitta(&self) -> f64 {
+        self.sagitta
+    }
+
     /// Obstacle centres in scene order (the reference points of winding vectors).
     pub fn centers(&self) -> &[Vec2] {
         &self.centers
