@@ -236,7 +236,18 @@ impl Scene {
 
     /// Whether the straight motion `a`→`b` of a robot of radius `radius` is collision-free (exact).
     pub fn segment_is_free(&self, a: Vec2, b: Vec2, radius: f64) -> bool {
-        self.bounds.contains(a, radius) && self.bounds.contains(b, radius) && self.segment_sdf(a, b, radius).0 >= 0.0
+        self.segment_clearance(a, b, radius) >= 0.0
+    }
+
+    /// How far the straight motion `a`→`b` of a robot of radius `radius` keeps clear of every
+    /// obstacle ([`Scene::segment_sdf`]: negative where it collides), −∞ where an end is out of
+    /// bounds: the motion is free where it is ≥ 0.
+    pub fn segment_clearance(&self, a: Vec2, b: Vec2, radius: f64) -> f64 {
+        if self.bounds.contains(a, radius) && self.bounds.contains(b, radius) {
+            self.segment_sdf(a, b, radius).0
+        } else {
+            f64::NEG_INFINITY
+        }
     }
 
     /// Checks that a polyline is non-empty, inside the bounds and clear of all obstacles inflated by

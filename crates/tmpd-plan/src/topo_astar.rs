@@ -273,8 +273,7 @@ impl Planner for TopoAstar {
         let h = |p: Vec2| p.dist(req.goal);
         open.push(Reverse((h(req.start).to_bits(), 0u32)));
         let mut w = vec![0.0; m];
-        // Per lattice edge, its clearance: `segment_sdf` at the robot radius, −∞ out of bounds (so
-        // free where ≥ 0, as `segment_is_free`).
+        // Per lattice edge, its `segment_clearance` at the robot radius.
         let mut edge_clearance: HashMap<((i32, i32), usize), f64> = HashMap::new();
         let mut it = 0;
         while let Some(Reverse((_, si))) = open.pop() {
@@ -355,11 +354,9 @@ impl Planner for TopoAstar {
             for (d, &(dx, dy)) in MOVES.iter().enumerate() {
                 let nc = (cell.0 + dx, cell.1 + dy);
                 let q = pos(nc);
-                let clearance = *edge_clearance.entry((cell, d)).or_insert_with(|| {
-                    let inside = scene.bounds.contains(p, r) && scene.bounds.contains(q, r);
-                    if inside { scene.segment_sdf(p, q, r).0 } else { f64::NEG_INFINITY }
-                });
-                if clearance.is_nan() || clearance < 0.0 {
+                let clearance = *edge_clearance.entry((cell, d)).or_insert_with(|| scene.segment_clearance(p, q, r));
+                let free = clearance >= 0.0;
+                if !free {
                     continue;
                 }
                 let mut nc_cr = cr.clone();

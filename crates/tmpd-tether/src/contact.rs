@@ -156,28 +156,15 @@ pub(crate) fn surely_beyond(shape: &Shape, p: Vec2, dist: f64) -> bool {
 /// (the contacts' quick skip: about half the circles they test push nothing).
 #[inline]
 pub(crate) fn closest_within(shape: &Shape, a: Vec2, b: Vec2, dist: f64) -> Option<(f64, f64, Vec2)> {
-    match *shape {
-        Shape::Circle { center, .. } => {
-            let t = closest_param(a, b, center);
-            let p = a.lerp(b, t);
-            (!surely_beyond(shape, p, dist)).then(|| {
-                let (d, n) = shape.sdf_grad(p, 0.0);
-                (t, d, n)
-            })
-        }
-        Shape::Box { .. } => Some(closest_on_segment(shape, a, b)),
-    }
-}
-
-/// The point of segment `a`–`b` closest to `shape` (deepest inside it when they overlap): its
-/// parameter `t`, signed distance and the outward normal there.
-pub(crate) fn closest_on_segment(shape: &Shape, a: Vec2, b: Vec2) -> (f64, f64, Vec2) {
     let at = |t: f64| {
         let (d, n) = shape.sdf_grad(a.lerp(b, t), 0.0);
         (t, d, n)
     };
     match *shape {
-        Shape::Circle { center, .. } => at(closest_param(a, b, center)),
+        Shape::Circle { center, .. } => {
+            let t = closest_param(a, b, center);
+            (!surely_beyond(shape, a.lerp(b, t), dist)).then(|| at(t))
+        }
         // The distance to a convex set is convex along the segment; its minimum lies at an endpoint
         // or at the segment point closest to a corner (a segment–edge minimum in the interior of
         // both needs them parallel, where an endpoint is as close).
@@ -195,9 +182,15 @@ pub(crate) fn closest_on_segment(shape: &Shape, a: Vec2, b: Vec2) -> (f64, f64, 
                     best = c;
                 }
             }
-            best
+            Some(best)
         }
     }
+}
+
+/// The point of segment `a`–`b` closest to `shape` (deepest inside it when they overlap): its
+/// parameter `t`, signed distance and the outward normal there.
+pub(crate) fn closest_on_segment(shape: &Shape, a: Vec2, b: Vec2) -> (f64, f64, Vec2) {
+    closest_within(shape, a, b, f64::INFINITY).expect("nothing is beyond an infinite distance")
 }
 
 #[cfg(test)]
