@@ -7,7 +7,9 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tmpd_geom::{Scene, Vec2};
-use tmpd_topo::{CapstanVeto, ClassKey, FreeSpace, TetherState, within_limits, within_tether_length};
+use tmpd_topo::{
+    CapstanVeto, ClassKey, FreeSpace, SearchTether, TautReading, TetherState, within_limits, within_tether_length,
+};
 
 /// One planning query.
 #[derive(Clone, Copy, Debug)]
@@ -90,63 +92,131 @@ pub(crate) fn slides_along(
 /// The first vertex of `path` (its index) where the robot following it from the request's start
 /// has a taut tether of history ∪ the prefix longer than `limit` or, under a capstan veto,
 /// snagged; `None` where it keeps within both at every vertex (always, with neither). A tether
-/// already over the length limit at the start gives 0.
+/// already over the length limit at the start gives 0. Every segment of the path keeps
+/// `clearance` or more from every obstacle (0 where not known): the tether is read only where
+/// [`TetherBounds`] from the last reading cannot keep it within the limits.
 pub(crate) fn first_vertex_over_tether_limits(
     req: &PlanRequest,
     space: &mut SpaceCache,
     limit: Option<f64>,
     capstan: Option<CapstanVeto>,
     path: &[Vec2],
+    clearance: f64,
 ) -> Result<Option<usize>, PlanError> {
     if limit.is_none() && capstan.is_none() {
         return Ok(None);
     }
     let mut tether = space.search_tether(req)?;
-    if !within_tether_length(limit, tether.taut_length()) {
+    let first = tether.reading();
+    if !within_tether_length(limit, first.length) {
         return Ok(Some(0));
     }
+    let bounded = bounds_hold(tether.space());
+    let (mut bound, mut prev) = (TetherBounds::read(first), tether.end());
     let skip = usize::from(path.first() == Some(&tether.end()));
     for (i, &p) in path.iter().enumerate().skip(skip) {
         tether.extend(&[p])?;
-        if !within_limits(limit, capstan, tether.length_and_wrap()) {
+        bound = bound.after(prev, p, clearance);
+        prev = p;
+        if bounded && within_limits(limit, capstan, bound.get()) {
+            // Unit tests read every vertex anyway, to see that the bounds hold.
+            #[cfg(test)]
+            {
+                let r = tether.reading();
+                bound_cases::PATH_CHECK.spared((r.length, r.wrap), bound);
+            }
+            continue;
+        }
+        let r = tether.reading();
+        #[cfg(test)]
+        bound_cases::PATH_CHECK.read(!within_limits(limit, capstan, (r.length, r.wrap)));
+        if !within_limits(limit, capstan, (r.length, r.wrap)) {
             return Ok(Some(i));
         }
+        bound = TetherBounds::read(r);
     }
     Ok(None)
 }
 
-/// Upper bounds on the taut length and wrap angle of a tether after a straight move of length
-/// `step` whose every point is `clearance` or more from every obstacle, from bounds before it: a
-/// search that checks the length budget or the capstan veto at every state reads a state's
-/// tether only where the bounds cannot keep it within the limits. The move lengthens the taut
-/// tether by at most `step` (the taut tether before, then the move, is a path of its class) and
-/// turns its wrap angle by at most `step / clearance`: only its last free piece moves, from the
-/// last contact, which lies on an obstacle (within [`CONTACT_OUTSIDE`]), so its direction turns
-/// by at most that; contacts that come or go do so at a bend of zero.
-pub(crate) fn bound_after(bound: (f64, f64), step: f64, clearance: f64) -> (f64, f64) {
-    let c = clearance - CONTACT_OUTSIDE;
-    if c > 0.0 { (bound.0 + step, bound.1 + step / c) } else { (f64::INFINITY, f64::INFINITY) }
+/// Upper bounds on the taut length and wrap angle of a search state's tether, from its last
+/// reading and the straight moves since: a search that checks the length budget or the capstan
+/// veto at every state reads a state's tether only where the bounds cannot keep it within the
+/// limits.
+///
+/// A move of length δ lengthens the taut tether by at most δ (the taut tether before, then the
+/// move, is a path of its class). The wrap angle changes only as the last free piece turns (from
+/// the last contact, which lies on an obstacle within [`CONTACT_OUTSIDE`]; contacts come and go at
+/// a bend of zero), by R in all since the reading, and two bounds hold on R:
+/// - a move whose every point is c or more from every obstacle turns the piece by at most δ / c;
+/// - along a straight move the last piece turns monotonically towards the move's direction and
+///   never past it (its contacts all lie on one side of the line), so its angle φ to the move's
+///   direction shrinks by what it turns, and grows at a corner of the path by no more than the
+///   corner's angle: R + |φ| is at most T, |φ| at the reading plus the path's angles since.
+///
+/// So after each move R ≤ min(R's bound before + δ / c, T), the bound kept.
+///
+/// The reading itself gets a slack for the drawing: the drawing moves a bend by up to its
+/// outlines' depth (8.5 × 10⁻⁵ m at the default settings) where the funnel gains or drops a vertex
+/// or a chord is split, which moves the wrap by far less than 0.1 rad and the length by far less
+/// than 10⁻⁴ m.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct TetherBounds {
+    length: f64,
+    /// The reading's wrap (with its slack) plus R's bound.
+    wrap: f64,
+    /// The reading's wrap (with its slack) plus T.
+    turn: f64,
+    /// The direction the next move's angle is taken from: the last move's, or at a reading the
+    /// last piece's (zero where unknown: φ may then be anything up to π).
+    dir: Vec2,
 }
 
-/// A reading's taut length and wrap angle as bounds for the moves after it: the drawing moves a
-/// bend by up to its outlines' depth (8.5 × 10⁻⁵ m at the default settings) where the funnel
-/// gains or drops a vertex or a chord is split, which moves the wrap by far less than 0.1 rad and
-/// the length by far less than 10⁻⁴ m.
-pub(crate) fn with_slack((length, wrap): (f64, f64)) -> (f64, f64) {
-    (length + 1e-4, wrap + 0.1)
+impl TetherBounds {
+    /// No bounds: a state not read yet.
+    pub const UNKNOWN: Self =
+        Self { length: f64::INFINITY, wrap: f64::INFINITY, turn: f64::INFINITY, dir: Vec2 { x: 0.0, y: 0.0 } };
+
+    /// A reading's bounds.
+    pub fn read(r: TautReading) -> Self {
+        let (length, wrap) = (r.length + 1e-4, r.wrap + 0.1);
+        Self { length, wrap, turn: wrap, dir: r.last_piece }
+    }
+
+    /// The bounds after a straight move from `from` to `to` whose every point is `clearance` or
+    /// more from every obstacle.
+    pub fn after(self, from: Vec2, to: Vec2, clearance: f64) -> Self {
+        let (step, d) = (from.dist(to), to - from);
+        if step == 0.0 {
+            return self;
+        }
+        let c = clearance - CONTACT_OUTSIDE;
+        let near = if c > 0.0 { self.wrap + step / c } else { f64::INFINITY };
+        let phi = if self.dir == Vec2::default() {
+            std::f64::consts::PI
+        } else {
+            self.dir.cross(d).atan2(self.dir.dot(d)).abs()
+        };
+        let turn = self.turn + phi;
+        Self { length: self.length + step, wrap: near.min(turn), turn, dir: d }
+    }
+
+    /// The bounds on the taut length and the wrap angle.
+    pub fn get(self) -> (f64, f64) {
+        (self.length, self.wrap)
+    }
 }
 
-/// Whether [`with_slack`]'s slack holds for tethers drawn on `tether`'s free space: one drawn
+/// Whether [`TetherBounds::read`]'s slack holds for tethers drawn on `tether`'s free space: one drawn
 /// more coarsely than the default is read at every state instead.
-pub(crate) fn bounds_hold(tether: &TetherState) -> bool {
-    tether.space().sagitta() <= tmpd_topo::FreeSpaceConfig::default().sagitta
+pub(crate) fn bounds_hold(space: &FreeSpace) -> bool {
+    space.sagitta() <= tmpd_topo::FreeSpaceConfig::default().sagitta
 }
 
 /// How far outside its obstacle a tether's contact may lie (the triangulation's outlines are
 /// within 10⁻⁴ m of the obstacles).
 const CONTACT_OUTSIDE: f64 = 1e-3;
 
-/// Test cases for [`bound_after`]'s searches: random scenes, a history that wanders among their
+/// Test cases for [`TetherBounds`]' searches: random scenes, a history that wanders among their
 /// obstacles, and a length budget and capstan veto that bind; and the audit the searches run
 /// under `cfg(test)`.
 #[cfg(test)]
@@ -215,6 +285,8 @@ pub(crate) mod bound_cases {
 
     pub static TOPO_ASTAR: Audit = Audit::new();
     pub static TOPO_RRT: Audit = Audit::new();
+    pub static TOPO_VG: Audit = Audit::new();
+    pub static PATH_CHECK: Audit = Audit::new();
 
     impl Audit {
         const fn new() -> Self {
@@ -222,7 +294,8 @@ pub(crate) mod bound_cases {
         }
 
         /// A reading of a state its bounds kept within the limits: within those bounds.
-        pub fn spared(&self, (length, wrap): (f64, f64), bound: (f64, f64)) {
+        pub fn spared(&self, (length, wrap): (f64, f64), bound: TetherBounds) {
+            let bound = bound.get();
             assert!(length <= bound.0 && wrap <= bound.1, "({length}, {wrap}) over the bounds {bound:?}");
             self.spared.fetch_add(1, Ordering::Relaxed);
         }
@@ -258,11 +331,11 @@ impl SpaceCache {
     }
 
     /// The request's tether as a search copy (the sleeve without the history:
-    /// [`TetherState::search_copy`]), or, without one, a tether anchored at the start.
-    pub fn search_tether(&mut self, req: &PlanRequest) -> Result<TetherState, PlanError> {
+    /// [`TetherState::for_search`]), or, without one, a tether anchored at the start.
+    pub fn search_tether(&mut self, req: &PlanRequest) -> Result<SearchTether, PlanError> {
         Ok(match req.tether {
-            Some(t) => t.search_copy(),
-            None => TetherState::new(self.get(req.scene)?, req.start)?,
+            Some(t) => t.for_search(),
+            None => TetherState::new(self.get(req.scene)?, req.start)?.for_search(),
         })
     }
 }

@@ -7,8 +7,7 @@
 //! updated by sign tests.
 
 use crate::planner::{
-    SpaceCache, bound_after, bounds_hold, check_capstan, check_tether_length, first_vertex_over_tether_limits,
-    with_slack,
+    SpaceCache, TetherBounds, bounds_hold, check_capstan, check_tether_length, first_vertex_over_tether_limits,
 };
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
 use rand::Rng;
@@ -17,8 +16,8 @@ use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 use tmpd_geom::Vec2;
 use tmpd_topo::{
-    CapstanVeto, ClassKey, DEFAULT_THRESHOLD, SleeveArena, TetherState, Veto, VetoMode, angle_turns, cut_crossing,
-    winding_cell, within_limits,
+    CapstanVeto, ClassKey, DEFAULT_THRESHOLD, SearchTether, SleeveArena, TautReading, Veto, VetoMode, angle_turns,
+    cut_crossing, winding_cell, within_limits,
 };
 
 /// Topo-A* parameters.
@@ -88,9 +87,8 @@ struct State {
     /// The tether snags or runs over its length here (found from a goal path through it), so
     /// every path on from it does too: it and what follows it are not expanded.
     dead: bool,
-    /// Upper bounds on the taut length and wrap angle of its tether ([`SleeveTethers`]; infinite:
-    /// none known).
-    bound: (f64, f64),
+    /// Upper bounds on the taut length and wrap angle of its tether ([`SleeveTethers`]).
+    bound: TetherBounds,
 }
 
 /// The states from the root to `si`.
@@ -111,11 +109,11 @@ fn chain(states: &[State], si: u32) -> Vec<u32> {
 /// triangle, so a state costs a reading of its sleeve's tether, and a sleeve one copy of its
 /// parent sleeve's, made when first read.
 ///
-/// Most states need no reading: a state's bounds ([`bound_after`]) are its parent's plus those
-/// of the move; where they keep within the limits the state is within them, and it is read only
-/// where they do not (its bounds then the reading's, [`with_slack`]).
+/// Most states need no reading: a state's bounds ([`TetherBounds`]) are its parent's after the
+/// move; where they keep within the limits the state is within them, and it is read only where
+/// they do not (its bounds then the reading's).
 struct SleeveTethers {
-    tethers: Vec<Option<TetherState>>,
+    tethers: Vec<Option<SearchTether>>,
     /// How each sleeve without a tether yet was entered: a straight move from a point of its
     /// parent sleeve (its tether's end anywhere in that sleeve's last triangle) to a point of it.
     entry: Vec<Option<(u32, Vec2, Vec2)>>,
@@ -139,7 +137,7 @@ impl SleeveTethers {
             return Ok(None);
         }
         let root_tether = space.search_tether(req)?;
-        let bounded = bounds_hold(&root_tether);
+        let bounded = bounds_hold(root_tether.space());
         let mut tethers = vec![None; root as usize + 1];
         tethers[root as usize] = Some(root_tether);
         Ok(Some(Self { tethers, entry: Vec::new(), limit, capstan, bounded }))
@@ -158,19 +156,19 @@ impl SleeveTethers {
         self.entry[s].get_or_insert((parent, from, to));
     }
 
-    /// Whether a tether of taut length and wrap angle `lw` keeps within the limits.
-    fn allows(&self, lw: (f64, f64)) -> bool {
-        within_limits(self.limit, self.capstan, lw)
+    /// Whether a tether read as `r` keeps within the limits.
+    fn allows(&self, r: TautReading) -> bool {
+        within_limits(self.limit, self.capstan, (r.length, r.wrap))
     }
 
     /// Whether bounds `bound` keep a state within the limits.
-    fn bound_allows(&self, bound: (f64, f64)) -> bool {
-        self.bounded && self.allows(bound)
+    fn bound_allows(&self, bound: TetherBounds) -> bool {
+        self.bounded && within_limits(self.limit, self.capstan, bound.get())
     }
 
-    /// The taut length and wrap angle of the tether of a state at `x` in sleeve `sleeve`,
-    /// making the tethers of the sleeves it was entered through that have none yet.
-    fn read(&mut self, sleeve: u32, x: Vec2) -> Result<(f64, f64), PlanError> {
+    /// A reading of the tether of a state at `x` in sleeve `sleeve`, making the tethers of the
+    /// sleeves it was entered through that have none yet.
+    fn read(&mut self, sleeve: u32, x: Vec2) -> Result<TautReading, PlanError> {
         let mut missing = Vec::new();
         let mut s = sleeve;
         while self.tethers.get(s as usize).is_none_or(Option::is_none) {
@@ -180,7 +178,7 @@ impl SleeveTethers {
             s = parent;
         }
         for (s, parent, from, to) in missing.into_iter().rev() {
-            let mut t = self.tethers[parent as usize].as_ref().expect("made in order").search_copy();
+            let mut t = self.tethers[parent as usize].as_ref().expect("made in order").copy();
             t.extend(&[from, to])?;
             if self.tethers.len() <= s as usize {
                 self.tethers.resize(s as usize + 1, None);
@@ -188,13 +186,13 @@ impl SleeveTethers {
             self.tethers[s as usize] = Some(t);
         }
         let t = self.tethers[sleeve as usize].as_ref().expect("just made");
-        Ok(match t.length_and_wrap_at(x) {
-            Some(lw) => lw,
+        Ok(match t.reading_at(x) {
+            Some(r) => r,
             // `x` is in the sleeve's last triangle by construction; were it not, the moved copy.
             None => {
-                let mut c = t.search_copy();
+                let mut c = t.copy();
                 c.extend(&[x])?;
-                c.length_and_wrap()
+                c.reading()
             }
         })
     }
@@ -205,14 +203,17 @@ impl SleeveTethers {
         if self.bound_allows(states[si].bound) {
             // Unit tests read every state anyway, to see that the bounds hold.
             #[cfg(test)]
-            crate::planner::bound_cases::TOPO_ASTAR.spared(self.read(states[si].sleeve, x)?, states[si].bound);
+            {
+                let r = self.read(states[si].sleeve, x)?;
+                crate::planner::bound_cases::TOPO_ASTAR.spared((r.length, r.wrap), states[si].bound);
+            }
             return Ok(true);
         }
-        let (length, wrap) = self.read(states[si].sleeve, x)?;
-        states[si].bound = with_slack((length, wrap));
+        let r = self.read(states[si].sleeve, x)?;
+        states[si].bound = TetherBounds::read(r);
         #[cfg(test)]
-        crate::planner::bound_cases::TOPO_ASTAR.read(!self.allows((length, wrap)));
-        Ok(self.allows((length, wrap)))
+        crate::planner::bound_cases::TOPO_ASTAR.read(!self.allows(r));
+        Ok(self.allows(r))
     }
 }
 
@@ -253,7 +254,7 @@ impl Planner for TopoAstar {
             Some(a) => a.root(req.start)?,
             None => 0,
         };
-        let unbounded = (f64::INFINITY, f64::INFINITY);
+        let unbounded = TetherBounds::UNKNOWN;
         let mut states =
             vec![State { cell: (0, 0), parent: u32::MAX, g: 0.0, sleeve: root_sleeve, dead: false, bound: unbounded }];
         // Under a length budget or a capstan veto with the exact key, one tether per sleeve (its
@@ -322,14 +323,14 @@ impl Planner for TopoAstar {
                             let goal_sleeve = a.step(sleeve, p, req.goal)?;
                             t.enter(goal_sleeve, sleeve, p, req.goal);
                             let clearance = scene.segment_sdf(p, req.goal, r).0 + r;
-                            let bound = bound_after(states[si as usize].bound, p.dist(req.goal), clearance);
+                            let bound = states[si as usize].bound.after(p, req.goal, clearance);
                             let ok = t.bound_allows(bound) || {
                                 let read = t.read(goal_sleeve, req.goal)?;
                                 t.allows(read)
                             };
                             (!ok).then_some(ids.len())
                         }
-                        _ => first_vertex_over_tether_limits(req, &mut self.space, limit, capstan, &path)?,
+                        _ => first_vertex_over_tether_limits(req, &mut self.space, limit, capstan, &path, r)?,
                     };
                     match over {
                         None => {
@@ -386,7 +387,7 @@ impl Planner for TopoAstar {
                 if let Some(t) = &mut tethers {
                     t.enter(nsleeve, sleeve, p, q);
                 }
-                let bound = bound_after(states[si as usize].bound, p.dist(q), clearance + r);
+                let bound = states[si as usize].bound.after(p, q, clearance + r);
                 let id = states.len() as u32;
                 states.push(State { cell: nc, parent: si, g: ng, sleeve: nsleeve, dead: false, bound });
                 crossings.extend_from_slice(&nc_cr);
@@ -407,6 +408,7 @@ mod tests {
     use super::*;
     use crate::planner::bound_cases;
     use rand::SeedableRng;
+    use tmpd_topo::TetherState;
 
     #[test]
     fn the_bounds_that_spare_a_reading_hold() {
@@ -433,9 +435,9 @@ mod tests {
     #[test]
     fn a_coarser_drawing_than_the_slack_allows_spares_no_reading() {
         let case = &bound_cases::cases(1)[0];
-        assert!(crate::planner::bounds_hold(&case.tether));
+        assert!(crate::planner::bounds_hold(case.tether.space()));
         let coarse = tmpd_topo::FreeSpaceConfig { sagitta: 1e-3, depth: 2.5e-3, ..Default::default() };
         let space = std::sync::Arc::new(tmpd_topo::FreeSpace::with_config(&case.scene, &coarse).unwrap());
-        assert!(!crate::planner::bounds_hold(&TetherState::new(space, case.tether.end()).unwrap()));
+        assert!(!crate::planner::bounds_hold(TetherState::new(space, case.tether.end()).unwrap().space()));
     }
 }

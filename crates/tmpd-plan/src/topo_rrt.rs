@@ -10,14 +10,18 @@
 //! the limits), and the first node where the tether breaks either is pruned with its subtree
 //! (every branch through it breaks it there) as the tree grows on.
 
-use crate::planner::{SpaceCache, bound_after, bounds_hold, check_capstan, check_tether_length, with_slack};
+use crate::planner::{SpaceCache, TetherBounds, bounds_hold, check_capstan, check_tether_length};
 use crate::rrt_connect::sample_in_bounds;
 use crate::tree::{Tree, steer};
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
 use tmpd_geom::Vec2;
-use tmpd_topo::{CapstanVeto, DEFAULT_THRESHOLD, TetherState, Veto, VetoMode, add_segment_winding, within_limits};
+use tmpd_topo::{
+    CapstanVeto, DEFAULT_THRESHOLD, SearchTether, TautReading, TetherState, Veto, VetoMode, add_segment_winding,
+    within_limits,
+};
 
 /// Topo-RRT parameters; defaults from the paper and its code.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -112,18 +116,20 @@ impl Planner for TopoRrt {
         let mut w = vec![0.0; m];
         let (limit, capstan) = (self.cfg.tether_length, self.cfg.capstan);
         let checked = limit.is_some() || capstan.is_some();
+        // The root's tether: the request's (read, and copied only where a branch is read), or
+        // without one a tether at the start.
+        let own_root = match (checked, req.tether) {
+            (true, None) => Some(TetherState::new(self.space.get(req.scene)?, req.start)?),
+            _ => None,
+        };
+        let root = if checked { req.tether.or(own_root.as_ref()) } else { None };
+        let root_bounds = root.map(|t| TetherBounds::read(t.reading()));
         for restart in 0..=self.cfg.restarts {
             let mut tree = Tree::new(req.start);
             let mut wind: Vec<f64> = vec![0.0; m]; // node-major winding vectors of the branches
-            // Under a length budget or a capstan veto, per node: its tether where one was read,
-            // and bounds on its length and wrap angle (infinite: not checked yet).
-            let mut tethers: Vec<Option<TetherState>> = Vec::new();
-            let mut bounds: Vec<(f64, f64)> = Vec::new();
-            if checked {
-                let root = self.space.search_tether(req)?;
-                bounds.push(with_slack(root.length_and_wrap()));
-                tethers.push(Some(root));
-            }
+            // Under a length budget or a capstan veto, by node: its tether where one was kept, and
+            // bounds on its length and wrap angle where it was checked (few nodes are).
+            let mut checks = root.zip(root_bounds).map(|(t, b)| BranchChecks::new(t, b));
             for _ in 0..self.cfg.iterations {
                 if clock.should_stop(it) {
                     return Err(PlanError::Timeout { best: None, iterations: it, time_s: clock.elapsed_s() });
@@ -134,7 +140,8 @@ impl Planner for TopoRrt {
                 let n = tree.nearest(q);
                 let from = tree.point(n);
                 let to = steer(from, q, step);
-                if !req.scene.segment_is_free(from, to, r) {
+                let clearance = req.scene.segment_clearance(from, to, r);
+                if clearance < 0.0 {
                     continue;
                 }
                 w.copy_from_slice(&wind[n * m..(n + 1) * m]);
@@ -144,14 +151,18 @@ impl Planner for TopoRrt {
                 }
                 let i = tree.add(to, n);
                 wind.extend_from_slice(&w);
-                if checked {
-                    tethers.push(None);
-                    bounds.push((f64::INFINITY, f64::INFINITY));
+                if let Some(c) = &mut checks {
+                    c.clearance.push(clearance + r);
                 }
-                if to.dist(req.goal) <= step && req.scene.segment_is_free(to, req.goal, r) {
+                let onward =
+                    if to.dist(req.goal) <= step { req.scene.segment_clearance(to, req.goal, r) } else { -1.0 };
+                if onward >= 0.0 {
                     add_segment_winding(to, req.goal, &centers, &mut w);
-                    if !veto.allows_sum(&base, &w)
-                        || checked && !branch_within(&mut tree, &mut tethers, &mut bounds, i, req, limit, capstan)?
+                    if !veto.allows_sum(&base, &w) {
+                        continue;
+                    }
+                    if let Some(c) = &mut checks
+                        && !c.branch_within(&mut tree, i, onward + r, req, limit, capstan)?
                     {
                         continue;
                     }
@@ -169,69 +180,124 @@ impl Planner for TopoRrt {
     }
 }
 
-/// Whether the tether keeps within the limits at every node of the branch to node `i` and after
-/// the move on to the goal. Nodes not checked yet get bounds from their parents' and the move
-/// ([`bound_after`]), and a reading where those cannot keep them within the limits; the first
-/// node over a limit is pruned with its subtree (`false`).
-fn branch_within(
-    tree: &mut Tree,
-    tethers: &mut [Option<TetherState>],
-    bounds: &mut [(f64, f64)],
-    i: usize,
-    req: &PlanRequest,
-    limit: Option<f64>,
-    capstan: Option<CapstanVeto>,
-) -> Result<bool, PlanError> {
-    let allows = |lw: (f64, f64)| within_limits(limit, capstan, lw);
-    let bounded = tethers[0].as_ref().is_some_and(bounds_hold);
-    let bound_allows = |bound: (f64, f64)| bounded && allows(bound);
-    let r = req.robot_radius;
-    let after = |from: Vec2, to: Vec2, bound: (f64, f64)| {
-        bound_after(bound, from.dist(to), req.scene.segment_sdf(from, to, r).0 + r)
-    };
-    let branch = tree.branch(i);
-    // The root's bounds are its reading's: known.
-    let known = branch.iter().rposition(|&k| bounds[k].0.is_finite()).unwrap_or(0);
-    for w in known + 1..branch.len() {
-        let (parent, k) = (branch[w - 1], branch[w]);
-        let bound = after(tree.point(parent), tree.point(k), bounds[parent]);
-        if bound_allows(bound) {
-            // Unit tests read every node anyway, to see that the bounds hold.
-            #[cfg(test)]
-            crate::planner::bound_cases::TOPO_RRT.spared(read_node(tree, tethers, &branch[..=w])?, bound);
-            bounds[k] = bound;
-            continue;
-        }
-        let read = read_node(tree, tethers, &branch[..=w])?;
-        #[cfg(test)]
-        crate::planner::bound_cases::TOPO_RRT.read(!allows(read));
-        if !allows(read) {
-            tree.prune(k);
-            return Ok(false);
-        }
-        bounds[k] = with_slack(read);
-    }
-    if bound_allows(after(tree.point(i), req.goal, bounds[i])) {
-        return Ok(true);
-    }
-    read_node(tree, tethers, &branch)?;
-    let mut t = tethers[i].as_ref().expect("just read").search_copy();
-    t.extend(&[req.goal])?;
-    Ok(allows(t.length_and_wrap()))
+/// The tethers and bounds of the nodes of one tree that a check has reached.
+struct BranchChecks<'a> {
+    /// The root's tether.
+    root: &'a TetherState,
+    /// Whether bounds may spare readings ([`bounds_hold`]).
+    bounded: bool,
+    /// The tethers kept, the root's aside.
+    tethers: HashMap<usize, SearchTether>,
+    bounds: HashMap<usize, TetherBounds>,
+    /// Per node, how far the move into it keeps from every obstacle (the tree checked it free).
+    clearance: Vec<f64>,
 }
 
-/// Reads the tether of the last node of `branch` (root first), made from the nearest node up
-/// the branch that has one, and keeps it.
-fn read_node(tree: &Tree, tethers: &mut [Option<TetherState>], branch: &[usize]) -> Result<(f64, f64), PlanError> {
-    let last = branch.len() - 1;
-    let from = branch.iter().rposition(|&k| tethers[k].is_some()).expect("the root has a tether");
-    if from < last {
-        let mut t = tethers[branch[from]].as_ref().expect("just found").search_copy();
-        let points: Vec<Vec2> = branch[from + 1..].iter().map(|&k| tree.point(k)).collect();
-        t.extend(&points)?;
-        tethers[branch[last]] = Some(t);
+impl<'a> BranchChecks<'a> {
+    fn new(root: &'a TetherState, bounds: TetherBounds) -> Self {
+        Self {
+            root,
+            bounded: bounds_hold(root.space()),
+            tethers: HashMap::new(),
+            bounds: HashMap::from([(0, bounds)]),
+            clearance: vec![f64::INFINITY],
+        }
     }
-    Ok(tethers[branch[last]].as_ref().expect("just made").length_and_wrap())
+
+    /// Whether the tether keeps within the limits at every node of the branch to node `i` and
+    /// after the move on to the goal, `onward` from every obstacle. Nodes not checked yet get
+    /// bounds from their parents' and the move ([`TetherBounds`]), and a reading where those
+    /// cannot keep them within the limits; the first node over a limit is pruned with its subtree
+    /// (`false`). The readings come from one tether moved down the branch ([`BranchTether`]),
+    /// kept at the last node it reached.
+    fn branch_within(
+        &mut self,
+        tree: &mut Tree,
+        i: usize,
+        onward: f64,
+        req: &PlanRequest,
+        limit: Option<f64>,
+        capstan: Option<CapstanVeto>,
+    ) -> Result<bool, PlanError> {
+        let allows = |r: TautReading| within_limits(limit, capstan, (r.length, r.wrap));
+        let bounded = self.bounded;
+        let bound_allows = |bound: TetherBounds| bounded && within_limits(limit, capstan, bound.get());
+        let branch = tree.branch(i);
+        let mut work = BranchTether::default();
+        // The root's bounds are its reading's: known.
+        let known = branch.iter().rposition(|k| self.bounds.contains_key(k)).unwrap_or(0);
+        for w in known + 1..branch.len() {
+            let (parent, k) = (branch[w - 1], branch[w]);
+            let bound = self.bounds[&parent].after(tree.point(parent), tree.point(k), self.clearance[k]);
+            if bound_allows(bound) {
+                // Unit tests read every node anyway, to see that the bounds hold.
+                #[cfg(test)]
+                {
+                    let read = work.read(tree, self.root, &self.tethers, &branch[..=w])?;
+                    crate::planner::bound_cases::TOPO_RRT.spared((read.length, read.wrap), bound);
+                }
+                self.bounds.insert(k, bound);
+                continue;
+            }
+            let read = work.read(tree, self.root, &self.tethers, &branch[..=w])?;
+            #[cfg(test)]
+            crate::planner::bound_cases::TOPO_RRT.read(!allows(read));
+            if !allows(read) {
+                tree.prune(k);
+                return Ok(false);
+            }
+            self.bounds.insert(k, TetherBounds::read(read));
+        }
+        if bound_allows(self.bounds[&i].after(tree.point(i), req.goal, onward)) {
+            work.keep(&mut self.tethers);
+            return Ok(true);
+        }
+        work.read(tree, self.root, &self.tethers, &branch)?;
+        work.keep(&mut self.tethers);
+        let mut t = match self.tethers.get(&i) {
+            Some(t) => t.copy(),
+            None => self.root.for_search(),
+        };
+        t.extend(&[req.goal])?;
+        Ok(allows(t.reading()))
+    }
+}
+
+/// A tether moved down one branch: a copy of the nearest node's up the branch that has one,
+/// extended node by node as far as a node is read (one copy per branch checked, not one per node
+/// read).
+#[derive(Default)]
+struct BranchTether(Option<(usize, SearchTether)>);
+
+impl BranchTether {
+    /// Reads the tether of the last node of `branch` (root first).
+    fn read(
+        &mut self,
+        tree: &Tree,
+        root: &TetherState,
+        tethers: &HashMap<usize, SearchTether>,
+        branch: &[usize],
+    ) -> Result<TautReading, PlanError> {
+        let last = branch[branch.len() - 1];
+        let (at, t) = self.0.get_or_insert_with(|| match branch.iter().rev().find(|k| tethers.contains_key(k)) {
+            Some(&k) => (k, tethers[&k].copy()),
+            None => (branch[0], root.for_search()),
+        });
+        if *at != last {
+            let from = branch.iter().position(|&k| k == *at).expect("the tether is on the branch");
+            let points: Vec<Vec2> = branch[from + 1..].iter().map(|&k| tree.point(k)).collect();
+            t.extend(&points)?;
+            *at = last;
+        }
+        Ok(t.reading())
+    }
+
+    /// Keeps the tether at the node it reached.
+    fn keep(self, tethers: &mut HashMap<usize, SearchTether>) {
+        if let Some((at, t)) = self.0 {
+            tethers.insert(at, t);
+        }
+    }
 }
 
 #[cfg(test)]

@@ -16,7 +16,10 @@
 //! homotopy class instead: with equal classes the shorter partial path still dominates, since what
 //! remains depends on the tether now and not on how it got there.
 
-use crate::planner::{SpaceCache, check_capstan, check_tether_length};
+use crate::planner::{
+    SpaceCache, StopClock, TetherBounds, bounds_hold, check_capstan, check_tether_length,
+    first_vertex_over_tether_limits,
+};
 use crate::tangent_graph::{QueryGraph, TangentGraph};
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
 use rand::Rng;
@@ -25,7 +28,9 @@ use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 use std::sync::Arc;
 use tmpd_geom::{Vec2, polyline_length};
-use tmpd_topo::{CapstanVeto, DEFAULT_THRESHOLD, TetherState, Veto, VetoMode, add_segment_winding, within_limits};
+use tmpd_topo::{
+    CapstanVeto, DEFAULT_THRESHOLD, SearchTether, TautReading, Veto, VetoMode, add_segment_winding, within_limits,
+};
 
 /// Topo-VG parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -189,29 +194,77 @@ impl TopoVg {
                 cap = cap.max(polyline_length(t.history()) + onward + 1e-6);
             }
         }
+        let tethered = limit.is_some() || capstan.is_some();
+        if tethered && k <= 1 {
+            // The shortest path under the winding veto alone is the shortest under the limits too
+            // where the tether keeps within them at every vertex of it (the paths that keep
+            // within them are among its): that one path is checked first, and the search made
+            // again with a tether per state only where it does not keep within them. No path
+            // under the winding veto means none under the limits either.
+            let relaxed = self.search(req, &clock, &q, cap, 1, 0, false)?;
+            let path = &relaxed[0].path;
+            let r = req.robot_radius;
+            if first_vertex_over_tether_limits(req, &mut self.space, limit, capstan, path, r)?.is_none() {
+                return Ok(relaxed);
+            }
+            let spent = relaxed[0].stats.iterations.unwrap_or(0);
+            return self.search(req, &clock, &q, cap, k, spent, true);
+        }
+        self.search(req, &clock, &q, cap, k, 0, tethered)
+    }
+
+    /// The A* of [`TopoVg::plan_classes`] on the query graph `q` under the length cap `cap`, its
+    /// iterations counted on from `spent`; with `tethered`, under the length budget and the
+    /// capstan veto, each state carrying its tether.
+    #[allow(clippy::too_many_arguments)]
+    fn search(
+        &mut self,
+        req: &PlanRequest,
+        clock: &StopClock,
+        q: &QueryGraph,
+        cap: f64,
+        k: usize,
+        spent: usize,
+        tethered: bool,
+    ) -> Result<Vec<PlanOutcome>, PlanError> {
+        let (limit, capstan) = (self.cfg.tether_length, self.cfg.capstan);
         let veto = Veto::new(self.cfg.threshold);
         let centers: Vec<Vec2> = req.scene.obstacles.iter().map(|o| o.shape.center()).collect();
         let m = centers.len();
         let base = req.tether.map_or_else(|| vec![0.0; m], |t| t.winding().to_vec());
         // Under a length budget or a capstan veto each state carries its tether (a search copy:
-        // the sleeve alone).
-        let mut tethers: Vec<TetherState> = Vec::new();
-        if limit.is_some() || capstan.is_some() {
-            tethers.push(self.space.search_tether(req)?);
+        // the sleeve alone), made when the state comes off the queue rather than when it is
+        // pushed: most pushed states never come off before the goal, and only then is the
+        // state's exact class, hence its key, known. With a consistent heuristic, states of one
+        // (vertex, class) come off in length order, so the first to come off is the shortest and
+        // the rest are dropped there. The tether is read at a vertex of the path only where
+        // bounds from the last reading ([`TetherBounds`]) cannot keep it within the limits.
+        let mut tethers: Vec<Option<SearchTether>> = Vec::new();
+        let mut bounds: Vec<TetherBounds> = Vec::new();
+        let mut bounded = false;
+        if tethered {
+            let root = self.space.search_tether(req)?;
+            bounded = bounds_hold(root.space());
+            bounds.push(TetherBounds::read(root.reading()));
+            tethers.push(Some(root));
         }
-        let key = |w: &[f64], t: Option<&TetherState>| -> Box<[i64]> {
-            match t {
-                Some(t) => t.homotopy_key().0.iter().map(|&x| x as i64).collect(),
-                None => w.iter().map(|x| (x * KEY_SCALE).round() as i64).collect(),
-            }
-        };
+        let allows = |r: TautReading| within_limits(limit, capstan, (r.length, r.wrap));
+        let bound_allows = |b: TetherBounds| bounded && within_limits(limit, capstan, b.get());
+        // The states off the queue by (vertex, winding key): paths of one class have one winding
+        // vector, so only those are compared by class (a rounding that split one class over two
+        // keys would only repeat work).
+        let mut closed: HashMap<(usize, Box<[i64]>), Vec<u32>> = HashMap::new();
+        let key = |w: &[f64]| -> Box<[i64]> { w.iter().map(|x| (x * KEY_SCALE).round() as i64).collect() };
         let h = |v: usize| q.points[v].dist(req.goal);
         let mut states = vec![State { vertex: 0, g: 0.0, parent: u32::MAX, edge: 0 }];
         let mut winding: Vec<f64> = base.clone();
-        let mut best: HashMap<(usize, Box<[i64]>), u32> = HashMap::from([((0, key(&base, tethers.first())), 0)]);
+        let mut best: HashMap<(usize, Box<[i64]>), u32> = HashMap::new();
+        if !tethered {
+            best.insert((0, key(&base)), 0);
+        }
         let mut open = BinaryHeap::from([Reverse((h(0).to_bits(), 0u32))]);
         let mut w = vec![0.0; m];
-        let mut it = 0;
+        let mut it = spent;
         let mut found: Vec<PlanOutcome> = Vec::new();
         while let Some(Reverse((_, si))) = open.pop() {
             if clock.should_stop(it) {
@@ -224,6 +277,51 @@ impl TopoVg {
             let (v, g) = (states[s].vertex, states[s].g);
             if g.is_infinite() {
                 continue; // superseded by a shorter state of the same (vertex, key)
+            }
+            if tethered {
+                if s > 0 {
+                    let parent = states[s].parent as usize;
+                    let e = &q.edges[states[parent].vertex][states[s].edge as usize];
+                    // A state is pushed only from one that came off with its tether.
+                    let Some(from) = tethers[parent].as_ref() else { continue };
+                    let mut t = from.copy();
+                    let (mut b, mut prev, mut allowed) = (bounds[parent], q.points[states[parent].vertex], true);
+                    for &p in &e.points {
+                        t.extend(&[p])?;
+                        // Every point of the path is the robot's radius or more from every obstacle.
+                        b = b.after(prev, p, req.robot_radius);
+                        prev = p;
+                        if bound_allows(b) {
+                            // Unit tests read every vertex anyway, to see that the bounds hold.
+                            #[cfg(test)]
+                            {
+                                let r = t.reading();
+                                crate::planner::bound_cases::TOPO_VG.spared((r.length, r.wrap), b);
+                            }
+                            continue;
+                        }
+                        let r = t.reading();
+                        #[cfg(test)]
+                        crate::planner::bound_cases::TOPO_VG.read(!allows(r));
+                        if !allows(r) {
+                            allowed = false;
+                            break;
+                        }
+                        b = TetherBounds::read(r);
+                    }
+                    if !allowed {
+                        continue;
+                    }
+                    tethers[s] = Some(t);
+                    bounds[s] = b;
+                }
+                let same = closed.entry((v, key(&winding[s * m..(s + 1) * m]))).or_default();
+                let class = |i: u32| tethers[i as usize].as_ref().map(SearchTether::sleeve);
+                if same.iter().any(|&i| class(i) == class(si)) {
+                    tethers[s] = None;
+                    continue; // a shorter state of this (vertex, class) came off first
+                }
+                same.push(si);
             }
             it += 1;
             w.copy_from_slice(&winding[s * m..(s + 1) * m]);
@@ -264,35 +362,22 @@ impl TopoVg {
                 if !allowed {
                     continue;
                 }
-                let tether = match tethers.get(s) {
-                    Some(t) => {
-                        let mut t = t.search_copy();
-                        for &p in &e.points {
-                            t.extend(&[p])?;
-                            if !within_limits(limit, capstan, t.length_and_wrap()) {
-                                allowed = false;
-                                break;
-                            }
-                        }
-                        Some(t)
+                if !tethered {
+                    let slot = best.entry((e.to, key(&nw))).or_insert(u32::MAX);
+                    if *slot != u32::MAX && states[*slot as usize].g <= ng + 1e-12 {
+                        continue;
                     }
-                    None => None,
-                };
-                if !allowed {
-                    continue;
-                }
-                let slot = best.entry((e.to, key(&nw, tether.as_ref()))).or_insert(u32::MAX);
-                if *slot != u32::MAX && states[*slot as usize].g <= ng + 1e-12 {
-                    continue;
-                }
-                if *slot != u32::MAX {
-                    states[*slot as usize].g = f64::INFINITY;
+                    if *slot != u32::MAX {
+                        states[*slot as usize].g = f64::INFINITY;
+                    }
+                    *slot = states.len() as u32;
+                } else {
+                    tethers.push(None);
+                    bounds.push(TetherBounds::UNKNOWN);
                 }
                 let id = states.len() as u32;
-                *slot = id;
                 states.push(State { vertex: e.to, g: ng, parent: si, edge: k as u32 });
                 winding.extend_from_slice(&nw);
-                tethers.extend(tether);
                 open.push(Reverse(((ng + h(e.to)).to_bits(), id)));
             }
         }
@@ -300,5 +385,48 @@ impl TopoVg {
             return Err(PlanError::SearchExhausted { expanded: it, states: states.len() });
         }
         Ok(found)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planner::bound_cases;
+    use rand::SeedableRng;
+
+    #[test]
+    fn the_bounds_that_spare_a_reading_hold_and_the_relaxed_search_first_changes_no_path() {
+        // Every vertex the bounds keep within the limits is read all the same (under
+        // `cfg(test)`) and must be within its bounds, so the searches are the ones that read
+        // every vertex: the search with a tether per state (two classes asked for: it runs
+        // whatever the relaxed search finds), and the check of the relaxed search's path. The
+        // path found the relaxed way first is the optimum that search gives.
+        let (mut plans, mut relaxed) = (0, 0);
+        for case in bound_cases::cases(12) {
+            let cfg =
+                TopoVgConfig { tether_length: Some(case.budget), capstan: Some(case.capstan), ..Default::default() };
+            let (req, stop) = (case.request(0.02), StopCondition::time(60.0));
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+            let one = TopoVg::new(cfg.clone()).plan(&req, &stop, &mut rng);
+            let exact = TopoVg::new(cfg.clone()).plan_classes(&req, &stop, 2);
+            match (one, exact) {
+                (Ok(a), Ok(b)) => {
+                    assert_eq!(a.path, b[0].path);
+                    plans += 1;
+                }
+                (Err(_), Err(_)) => {}
+                (a, b) => panic!("the two searches disagree: {:?} and {:?}", a.map(|o| o.path), b.map(|o| o.len())),
+            }
+            // The relaxed search's path passes its check wherever the winding veto alone keeps
+            // the same path.
+            let plain = TopoVg::new(TopoVgConfig::default()).plan(&req, &stop, &mut rng);
+            relaxed += usize::from(
+                plain.is_ok_and(|p| TopoVg::new(cfg).plan(&req, &stop, &mut rng).is_ok_and(|o| o.path == p.path)),
+            );
+        }
+        assert!(plans >= 6, "{plans} of 12 searches found a path");
+        assert!(relaxed >= 1, "no search found its path the relaxed way");
+        bound_cases::TOPO_VG.assert_exercised(500, 10);
+        bound_cases::PATH_CHECK.assert_exercised(20, 1);
     }
 }

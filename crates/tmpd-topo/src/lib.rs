@@ -27,7 +27,9 @@ pub use error::TopoError;
 pub use freespace::{FreeSpace, FreeSpaceConfig, HomotopyKey, PATH_TOLERANCE};
 pub use report::{PathReport, path_report};
 pub use sleeve::SleeveArena;
-pub use tether::{CapstanVeto, TetherState, slides, taut_tether, within_limits, within_tether_length};
+pub use tether::{
+    CapstanVeto, SearchTether, TautReading, TetherState, slides, taut_tether, within_limits, within_tether_length,
+};
 pub use winding::{
     add_segment_winding, angle_turns, cut_crossing, max_abs, segment_winding, winding_number, winding_number_atan2,
     winding_vector,

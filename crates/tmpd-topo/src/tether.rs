@@ -90,17 +90,20 @@ impl TetherState {
             // common prefix stay valid.
             self.drawn.resize_with(self.funnel.fixed().len(), OnceLock::new);
         }
-        let mut seg = Vec::with_capacity(points.len() + 1);
-        seg.push(start);
-        seg.extend_from_slice(points);
-        // `winding_vector(seg)`, with the start's angles kept from the last extension.
+        // `winding_vector(seg)`, with the start's angles kept from the last extension (none
+        // kept: a [`SearchTether`], which tracks no winding).
         let space = &*self.space;
-        let last = seg[seg.len() - 1];
-        let turns = cut_turns(&seg, space.centers(), space.cuts());
-        for (((w, e), &o), n) in self.winding.iter_mut().zip(&mut self.end_turns).zip(space.centers()).zip(turns) {
-            let t = angle_turns(last, o);
-            *w += t - *e + n as f64;
-            *e = t;
+        if !self.end_turns.is_empty() {
+            let mut seg = Vec::with_capacity(points.len() + 1);
+            seg.push(start);
+            seg.extend_from_slice(points);
+            let last = seg[seg.len() - 1];
+            let turns = cut_turns(&seg, space.centers(), space.cuts());
+            for (((w, e), &o), n) in self.winding.iter_mut().zip(&mut self.end_turns).zip(space.centers()).zip(turns) {
+                let t = angle_turns(last, o);
+                *w += t - *e + n as f64;
+                *e = t;
+            }
         }
         self.history.extend_from_slice(points);
         Ok(())
@@ -201,7 +204,13 @@ impl TetherState {
     /// The taut length and the total wrap angle (the capstan equation's θ), from one drawing of
     /// the taut tether.
     pub fn length_and_wrap(&self) -> (f64, f64) {
-        self.length_and_wrap_drawn(self.end())
+        let r = self.reading();
+        (r.length, r.wrap)
+    }
+
+    /// The taut length, wrap angle and last free piece, from one drawing of the taut tether.
+    pub fn reading(&self) -> TautReading {
+        self.read_drawn(self.end())
     }
 
     /// [`TetherState::length_and_wrap`] as they would be with the robot at `x` instead of its
@@ -209,14 +218,19 @@ impl TetherState {
     /// `None` where it does not. A search over many points of one class (Topo-A*'s lattice
     /// states) reads them from one tether.
     pub fn length_and_wrap_at(&self, x: Vec2) -> Option<(f64, f64)> {
-        self.space.holds(*self.sleeve.last()?, x).then(|| self.length_and_wrap_drawn(x))
+        self.reading_at(x).map(|r| (r.length, r.wrap))
     }
 
-    fn length_and_wrap_drawn(&self, x: Vec2) -> (f64, f64) {
+    fn reading_at(&self, x: Vec2) -> Option<TautReading> {
+        self.space.holds(*self.sleeve.last()?, x).then(|| self.read_drawn(x))
+    }
+
+    fn read_drawn(&self, x: Vec2) -> TautReading {
         let space = &*self.space;
         let mut ids = Vec::new();
         self.funnel.chain_to(x, &|v| space.vertex(v), &mut ids);
-        space.length_and_wrap_on(self.drawn_fixed(), &ids, x)
+        let (length, wrap, before) = space.length_and_wrap_on(self.drawn_fixed(), &ids, x);
+        TautReading { length, wrap, last_piece: x - before }
     }
 
     /// The persistent drawing of the anchor and the funnel's fixed path, drawing the vertices
@@ -278,7 +292,7 @@ impl TetherState {
     /// the slope is continuous there: the length is convex along the whole segment and largest at
     /// one of its ends. The state is unchanged.
     pub fn max_taut_length_along(&self, path: &[Vec2]) -> Result<f64, TopoError> {
-        let mut t = self.search_copy();
+        let mut t = self.for_search();
         let mut longest = t.taut_length();
         let path = if path.first() == Some(&self.end()) { &path[1..] } else { path };
         for &p in path {
@@ -297,7 +311,7 @@ impl TetherState {
         if path.is_empty() {
             return Ok(self.capstan_ratio(mu));
         }
-        let mut t = self.search_copy();
+        let mut t = self.for_search();
         let mut largest = f64::NEG_INFINITY;
         for &p in path {
             t.extend(&[p])?;
@@ -310,6 +324,15 @@ impl TetherState {
     /// tether, at the cost of the sleeve alone, because it forgets the executed path: its
     /// [`TetherState::history`] is the anchor, the robot's position and what is appended later.
     pub fn search_copy(&self) -> TetherState {
+        self.copy_sleeve(self.winding.clone(), self.end_turns.clone())
+    }
+
+    /// A [`SearchTether`] of this tether: a search copy without the winding vector.
+    pub fn for_search(&self) -> SearchTether {
+        SearchTether(self.copy_sleeve(Vec::new(), Vec::new()))
+    }
+
+    fn copy_sleeve(&self, winding: Vec<f64>, end_turns: Vec<f64>) -> TetherState {
         let history = if self.history.len() > 1 { vec![self.anchor(), self.end()] } else { vec![self.anchor()] };
         TetherState {
             space: self.space.clone(),
@@ -317,10 +340,94 @@ impl TetherState {
             sleeve: self.sleeve.clone(),
             levels: self.levels.clone(),
             funnel: self.funnel.clone(),
-            winding: self.winding.clone(),
-            end_turns: self.end_turns.clone(),
+            winding,
+            end_turns,
             drawn: self.drawn.clone(),
         }
+    }
+}
+
+/// What a search reads of a taut tether: enough to bound it after later moves without reading it
+/// again.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TautReading {
+    /// The taut length.
+    pub length: f64,
+    /// The total wrap angle.
+    pub wrap: f64,
+    /// The last free piece, from the last bend (or the anchor) to the robot; zero where the robot
+    /// is at the anchor.
+    pub last_piece: Vec2,
+}
+
+/// A search's tether ([`TetherState::for_search`]): the class, taut tether, length and wrap of a
+/// [`TetherState::search_copy`], without its winding vector. The searches that keep a tether per
+/// state track the winding themselves, and an extension then skips an `atan2` per obstacle and
+/// point; having no winding to offer, it cannot be read stale.
+#[derive(Clone, Debug)]
+pub struct SearchTether(TetherState);
+
+impl SearchTether {
+    /// [`TetherState::extend`].
+    pub fn extend(&mut self, points: &[Vec2]) -> Result<(), TopoError> {
+        self.0.extend(points)
+    }
+
+    /// A copy at the cost of the sleeve alone ([`TetherState::search_copy`]).
+    pub fn copy(&self) -> SearchTether {
+        self.0.for_search()
+    }
+
+    /// [`TetherState::end`].
+    pub fn end(&self) -> Vec2 {
+        self.0.end()
+    }
+
+    /// [`TetherState::space`].
+    pub fn space(&self) -> &Arc<FreeSpace> {
+        self.0.space()
+    }
+
+    /// [`TetherState::homotopy_key`].
+    pub fn homotopy_key(&self) -> HomotopyKey {
+        self.0.homotopy_key()
+    }
+
+    /// The exact class as [`TetherState::homotopy_key`] holds it, without a copy: equal for two
+    /// tethers in one free space exactly where their keys are.
+    pub fn sleeve(&self) -> &[u32] {
+        &self.0.sleeve
+    }
+
+    /// [`TetherState::taut`].
+    pub fn taut(&self) -> Vec<Vec2> {
+        self.0.taut()
+    }
+
+    /// [`TetherState::taut_length`].
+    pub fn taut_length(&self) -> f64 {
+        self.0.taut_length()
+    }
+
+    /// [`TetherState::length_and_wrap`].
+    pub fn length_and_wrap(&self) -> (f64, f64) {
+        self.0.length_and_wrap()
+    }
+
+    /// The taut length, wrap angle and last free piece, from one drawing.
+    pub fn reading(&self) -> TautReading {
+        self.0.reading()
+    }
+
+    /// [`SearchTether::reading`] with the robot at `x` instead, where `x` lies in the last triangle
+    /// of the sleeve ([`TetherState::length_and_wrap_at`]); `None` where it does not.
+    pub fn reading_at(&self, x: Vec2) -> Option<TautReading> {
+        self.0.reading_at(x)
+    }
+
+    /// [`TetherState::capstan_ratio`].
+    pub fn capstan_ratio(&self, mu: f64) -> f64 {
+        self.0.capstan_ratio(mu)
     }
 }
 

@@ -199,13 +199,16 @@ impl FreeSpace {
     }
 
     /// The length and total wrap angle (per-obstacle angles summed in scene order) of the tether
-    /// drawn on from `from` through the vertices `ids` to `end`, `from` left as it is.
-    pub(crate) fn length_and_wrap_on(&self, from: &Drawn, ids: &[u32], end: Vec2) -> (f64, f64) {
+    /// drawn on from `from` through the vertices `ids` to `end`, and the point it comes to `end`
+    /// from (its last bend, or the anchor; `end` itself where it is the anchor), `from` left as
+    /// it is.
+    pub(crate) fn length_and_wrap_on(&self, from: &Drawn, ids: &[u32], end: Vec2) -> (f64, f64, Vec2) {
         let mut s = Finish { base: &from.top, tail: Vec::with_capacity(ids.len() + 4) };
         let mut prev = from.prev;
         self.draw_vertices(&mut s, &mut prev, ids);
         self.push_clear(&mut s, end, NONE, 0);
-        s.length_and_wrap()
+        let (length, wrap) = s.length_and_wrap();
+        (length, wrap, s.last_two().map_or(end, |(a, _, _)| a))
     }
 
     /// The bends at vertices `ids`; `prev` is the obstacle of the vertex drawn before them.
