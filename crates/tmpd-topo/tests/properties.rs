@@ -133,6 +133,37 @@ proptest! {
     }
 
     #[test]
+    fn a_search_tether_reads_what_the_tether_reads_to_the_bit(
+        scene_seed in 0u64..1000,
+        path_seed in 0u64..10_000,
+        cut in 1usize..8,
+    ) {
+        // A `SearchTether` keeps no winding vector; everything else it reads is the tether's, at
+        // every vertex, from a copy made mid-path on; and its last free piece is the taut
+        // tether's.
+        let scene = common::scene(scene_seed);
+        let space = Arc::new(FreeSpace::new(&scene).unwrap());
+        let path = common::test_path(&scene, path_seed);
+        let cut = cut.min(path.len() - 1);
+        let mut t = TetherState::from_path(space, &path[..cut]).unwrap();
+        let mut s = t.for_search();
+        for &p in &path[cut..] {
+            t.extend(&[p]).unwrap();
+            s.extend(&[p]).unwrap();
+            s = s.copy();
+            let (a, b) = (t.reading(), s.reading());
+            prop_assert_eq!((a.length.to_bits(), a.wrap.to_bits()), (b.length.to_bits(), b.wrap.to_bits()));
+            prop_assert_eq!(a.last_piece, b.last_piece);
+            prop_assert_eq!(t.homotopy_key(), s.homotopy_key());
+            prop_assert_eq!(s.sleeve(), &s.homotopy_key().0[..]);
+            let taut = t.taut();
+            prop_assert_eq!(&taut, &s.taut());
+            let n = taut.len();
+            prop_assert_eq!(a.last_piece, taut[n - 1] - taut[n - 2]);
+        }
+    }
+
+    #[test]
     fn the_drawings_kept_between_extensions_give_what_a_fresh_drawing_gives_to_the_bit(
         scene_seed in 0u64..1000,
         path_seed in 0u64..10_000,
