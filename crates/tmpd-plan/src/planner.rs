@@ -144,16 +144,20 @@ pub(crate) fn first_vertex_over_tether_limits(
 /// limits.
 ///
 /// A move of length δ lengthens the taut tether by at most δ (the taut tether before, then the
-/// move, is a path of its class). The wrap angle changes only as the last free piece turns (from
-/// the last contact, which lies on an obstacle within [`CONTACT_OUTSIDE`]; contacts come and go at
-/// a bend of zero), by R in all since the reading, and two bounds hold on R:
-/// - a move whose every point is c or more from every obstacle turns the piece by at most δ / c;
-/// - along a straight move the last piece turns monotonically towards the move's direction and
-///   never past it (its contacts all lie on one side of the line), so its angle φ to the move's
-///   direction shrinks by what it turns, and grows at a corner of the path by no more than the
-///   corner's angle: R + |φ| is at most T, |φ| at the reading plus the path's angles since.
+/// move, is a path of its class). The wrap angle changes only as the last free piece turns while
+/// it hangs from a contact (which lies on an obstacle within [`CONTACT_OUTSIDE`]; contacts come
+/// and go at a bend of zero; hanging from the anchor, the tether has no contact and no wrap), by R
+/// in all since the reading, and two bounds hold on R:
+/// - a move whose every point is c or more from every obstacle turns a piece hanging from a
+///   contact by at most δ / c;
+/// - along a straight move the last piece (from a contact or the anchor) turns monotonically
+///   towards the move's direction and never past it (its pivots all lie on one side of the line),
+///   so its angle φ to the move's direction shrinks by what it turns, and grows at a corner of the
+///   path by no more than the corner's angle: all it turns, R included, plus |φ| is at most T,
+///   |φ| at the reading plus the path's angles since.
 ///
-/// So after each move R ≤ min(R's bound before + δ / c, T), the bound kept.
+/// So after each move R ≤ min(R's bound before + δ / c, T), the bound kept. Both need c > 0: the
+/// slack below holds for a last piece at least that long.
 ///
 /// The reading itself gets a slack for the drawing: the drawing moves a bend by up to its
 /// outlines' depth (8.5 × 10⁻⁵ m at the default settings) where the funnel gains or drops a vertex
@@ -190,14 +194,16 @@ impl TetherBounds {
             return self;
         }
         let c = clearance - CONTACT_OUTSIDE;
-        let near = if c > 0.0 { self.wrap + step / c } else { f64::INFINITY };
+        if c <= 0.0 {
+            return Self { length: self.length + step, ..Self::UNKNOWN };
+        }
         let phi = if self.dir == Vec2::default() {
             std::f64::consts::PI
         } else {
             self.dir.cross(d).atan2(self.dir.dot(d)).abs()
         };
         let turn = self.turn + phi;
-        Self { length: self.length + step, wrap: near.min(turn), turn, dir: d }
+        Self { length: self.length + step, wrap: (self.wrap + step / c).min(turn), turn, dir: d }
     }
 
     /// The bounds on the taut length and the wrap angle.

@@ -157,8 +157,9 @@ impl Planner for TopoVg {
 impl TopoVg {
     /// The `k` shortest tangle-free paths in distinct classes, shortest first: the A* goes on after
     /// the first goal, and every goal state it takes off the queue has a winding vector of its own
-    /// (classes the winding vector cannot tell apart count as one). Fewer than `k` when the search
-    /// runs out; an error only when it finds none.
+    /// (classes the winding vector cannot tell apart count as one; under a length budget or a
+    /// capstan veto, each has an exact class of its own). Fewer than `k` when the search runs out;
+    /// an error only when it finds none.
     pub fn plan_classes(
         &mut self,
         req: &PlanRequest,
@@ -411,7 +412,9 @@ mod tests {
             let exact = TopoVg::new(cfg.clone()).plan_classes(&req, &stop, 2);
             match (one, exact) {
                 (Ok(a), Ok(b)) => {
-                    assert_eq!(a.path, b[0].path);
+                    // Equal in length (a tie could order two paths either way).
+                    let (la, lb) = (polyline_length(&a.path), polyline_length(&b[0].path));
+                    assert!((la - lb).abs() <= 1e-9 * lb.max(1.0), "{la} against {lb}");
                     plans += 1;
                 }
                 (Err(_), Err(_)) => {}
