@@ -111,31 +111,109 @@ pub(crate) fn first_vertex_over_tether_limits(
     if !within_tether_length(limit, first.length) {
         return Ok(Some(0));
     }
-    let bounded = bounds_hold(tether.space());
+    let limits = TetherLimits::new(limit, capstan, tether.space());
     let (mut bound, mut prev) = (TetherBounds::read(first), tether.end());
     let skip = usize::from(path.first() == Some(&tether.end()));
     for (i, &p) in path.iter().enumerate().skip(skip) {
         tether.extend(&[p])?;
         bound = bound.after(prev, p, clearance);
         prev = p;
-        if bounded && within_limits(limit, capstan, bound.get()) {
-            // Unit tests read every vertex anyway, to see that the bounds hold.
-            #[cfg(test)]
-            {
-                let r = tether.reading();
-                bound_cases::PATH_CHECK.spared((r.length, r.wrap), bound);
-            }
-            continue;
-        }
-        let r = tether.reading();
-        #[cfg(test)]
-        bound_cases::PATH_CHECK.read(!within_limits(limit, capstan, (r.length, r.wrap)));
-        if !within_limits(limit, capstan, (r.length, r.wrap)) {
+        if !limits.check(&mut bound, &audit::PATH_CHECK, || Ok(tether.reading()))? {
             return Ok(Some(i));
         }
-        bound = TetherBounds::read(r);
     }
     Ok(None)
+}
+
+/// A search's length budget and capstan veto, and whether bounds may spare readings of its
+/// tethers ([`bounds_hold`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TetherLimits {
+    limit: Option<f64>,
+    capstan: Option<CapstanVeto>,
+    bounded: bool,
+}
+
+impl TetherLimits {
+    /// The limits of a search whose tethers are drawn on `space`.
+    pub fn new(limit: Option<f64>, capstan: Option<CapstanVeto>, space: &FreeSpace) -> Self {
+        Self { limit, capstan, bounded: bounds_hold(space) }
+    }
+
+    /// Whether a tether read as `r` keeps within the limits.
+    pub fn allows(self, r: TautReading) -> bool {
+        within_limits(self.limit, self.capstan, (r.length, r.wrap))
+    }
+
+    /// Whether a state with bounds `bound` keeps within the limits: by its bounds where they keep
+    /// within them, or else by a reading (`read`), whose bounds become its own. Unit tests read
+    /// the states the bounds spare anyway, and `audit` checks them against their bounds.
+    pub fn check(
+        self,
+        bound: &mut TetherBounds,
+        audit: &audit::Audit,
+        mut read: impl FnMut() -> Result<TautReading, PlanError>,
+    ) -> Result<bool, PlanError> {
+        if self.bounded && within_limits(self.limit, self.capstan, bound.get()) {
+            #[cfg(test)]
+            audit.spared(read()?, *bound);
+            return Ok(true);
+        }
+        let r = read()?;
+        #[cfg(test)]
+        audit.read(!self.allows(r));
+        #[cfg(not(test))]
+        let _ = audit;
+        *bound = TetherBounds::read(r);
+        Ok(self.allows(r))
+    }
+}
+
+/// What unit tests see of each search's bounds ([`TetherLimits::check`]), over the test binary's
+/// run.
+pub(crate) mod audit {
+    use std::sync::atomic::AtomicUsize;
+    #[cfg(test)]
+    use {super::TetherBounds, std::sync::atomic::Ordering, tmpd_topo::TautReading};
+
+    /// The states a search's bounds spared a reading, and the readings that refused a state.
+    #[cfg_attr(not(test), allow(dead_code))]
+    pub struct Audit {
+        spared: AtomicUsize,
+        refused: AtomicUsize,
+    }
+
+    pub static TOPO_ASTAR: Audit = Audit::new();
+    pub static TOPO_RRT: Audit = Audit::new();
+    pub static TOPO_VG: Audit = Audit::new();
+    pub static PATH_CHECK: Audit = Audit::new();
+
+    impl Audit {
+        const fn new() -> Self {
+            Self { spared: AtomicUsize::new(0), refused: AtomicUsize::new(0) }
+        }
+
+        /// A reading of a state its bounds kept within the limits: within those bounds.
+        #[cfg(test)]
+        pub fn spared(&self, r: TautReading, bound: TetherBounds) {
+            let bound = bound.get();
+            assert!(r.length <= bound.0 && r.wrap <= bound.1, "({}, {}) over the bounds {bound:?}", r.length, r.wrap);
+            self.spared.fetch_add(1, Ordering::Relaxed);
+        }
+
+        /// Counts a reading that refused a state.
+        #[cfg(test)]
+        pub fn read(&self, refused: bool) {
+            self.refused.fetch_add(usize::from(refused), Ordering::Relaxed);
+        }
+
+        /// At least this many spared states and refusals were seen.
+        #[cfg(test)]
+        pub fn assert_exercised(&self, spared: usize, refused: usize) {
+            let (s, r) = (self.spared.load(Ordering::Relaxed), self.refused.load(Ordering::Relaxed));
+            assert!(s >= spared && r >= refused, "{s} states spared a reading, {r} refused");
+        }
+    }
 }
 
 /// Upper bounds on the taut length and wrap angle of a search state's tether, from its last
@@ -223,13 +301,11 @@ pub(crate) fn bounds_hold(space: &FreeSpace) -> bool {
 const CONTACT_OUTSIDE: f64 = 1e-3;
 
 /// Test cases for [`TetherBounds`]' searches: random scenes, a history that wanders among their
-/// obstacles, and a length budget and capstan veto that bind; and the audit the searches run
-/// under `cfg(test)`.
+/// obstacles, and a length budget and capstan veto that bind.
 #[cfg(test)]
 pub(crate) mod bound_cases {
     use super::*;
     use crate::PlanRequest;
-    use std::sync::atomic::{AtomicUsize, Ordering};
     use tmpd_geom::{Bounds, Obstacle};
 
     /// One query: the scene, the tether's history, the goal and the limits.
@@ -281,41 +357,6 @@ pub(crate) mod bound_cases {
                 Case { scene, tether, goal: points[6], budget: length + 2.0, capstan }
             })
             .collect()
-    }
-
-    /// What a planner's audit saw (over the test binary's run).
-    pub struct Audit {
-        spared: AtomicUsize,
-        refused: AtomicUsize,
-    }
-
-    pub static TOPO_ASTAR: Audit = Audit::new();
-    pub static TOPO_RRT: Audit = Audit::new();
-    pub static TOPO_VG: Audit = Audit::new();
-    pub static PATH_CHECK: Audit = Audit::new();
-
-    impl Audit {
-        const fn new() -> Self {
-            Self { spared: AtomicUsize::new(0), refused: AtomicUsize::new(0) }
-        }
-
-        /// A reading of a state its bounds kept within the limits: within those bounds.
-        pub fn spared(&self, (length, wrap): (f64, f64), bound: TetherBounds) {
-            let bound = bound.get();
-            assert!(length <= bound.0 && wrap <= bound.1, "({length}, {wrap}) over the bounds {bound:?}");
-            self.spared.fetch_add(1, Ordering::Relaxed);
-        }
-
-        /// Counts a reading that refused a state.
-        pub fn read(&self, refused: bool) {
-            self.refused.fetch_add(usize::from(refused), Ordering::Relaxed);
-        }
-
-        /// At least this many spared states and refusals were seen.
-        pub fn assert_exercised(&self, spared: usize, refused: usize) {
-            let (s, r) = (self.spared.load(Ordering::Relaxed), self.refused.load(Ordering::Relaxed));
-            assert!(s >= spared && r >= refused, "{s} states spared a reading, {r} refused");
-        }
     }
 }
 

@@ -7,7 +7,7 @@
 //! updated by sign tests.
 
 use crate::planner::{
-    SpaceCache, TetherBounds, bounds_hold, check_capstan, check_tether_length, first_vertex_over_tether_limits,
+    SpaceCache, TetherBounds, TetherLimits, audit, check_capstan, check_tether_length, first_vertex_over_tether_limits,
 };
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
 use rand::Rng;
@@ -17,7 +17,7 @@ use std::collections::{BinaryHeap, HashMap};
 use tmpd_geom::Vec2;
 use tmpd_topo::{
     CapstanVeto, ClassKey, DEFAULT_THRESHOLD, SearchTether, SleeveArena, TautReading, Veto, VetoMode, angle_turns,
-    cut_crossing, winding_cell, within_limits,
+    cut_crossing, winding_cell,
 };
 
 /// Topo-A* parameters.
@@ -117,10 +117,7 @@ struct SleeveTethers {
     /// How each sleeve without a tether yet was entered: a straight move from a point of its
     /// parent sleeve (its tether's end anywhere in that sleeve's last triangle) to a point of it.
     entry: Vec<Option<(u32, Vec2, Vec2)>>,
-    limit: Option<f64>,
-    capstan: Option<CapstanVeto>,
-    /// Whether bounds may spare readings ([`bounds_hold`]).
-    bounded: bool,
+    limits: TetherLimits,
 }
 
 impl SleeveTethers {
@@ -137,10 +134,10 @@ impl SleeveTethers {
             return Ok(None);
         }
         let root_tether = space.search_tether(req)?;
-        let bounded = bounds_hold(root_tether.space());
+        let limits = TetherLimits::new(limit, capstan, root_tether.space());
         let mut tethers = vec![None; root as usize + 1];
         tethers[root as usize] = Some(root_tether);
-        Ok(Some(Self { tethers, entry: Vec::new(), limit, capstan, bounded }))
+        Ok(Some(Self { tethers, entry: Vec::new(), limits }))
     }
 
     /// Notes a straight move from `from` in sleeve `parent` to `to` in sleeve `sleeve`: the first
@@ -154,16 +151,6 @@ impl SleeveTethers {
             self.entry.resize(s + 1, None);
         }
         self.entry[s].get_or_insert((parent, from, to));
-    }
-
-    /// Whether a tether read as `r` keeps within the limits.
-    fn allows(&self, r: TautReading) -> bool {
-        within_limits(self.limit, self.capstan, (r.length, r.wrap))
-    }
-
-    /// Whether bounds `bound` keep a state within the limits.
-    fn bound_allows(&self, bound: TetherBounds) -> bool {
-        self.bounded && within_limits(self.limit, self.capstan, bound.get())
     }
 
     /// A reading of the tether of a state at `x` in sleeve `sleeve`, making the tethers of the
@@ -197,23 +184,11 @@ impl SleeveTethers {
         })
     }
 
-    /// Whether the state `si` keeps within the limits: by its bounds, or else by a reading (which
-    /// then becomes its bounds).
-    fn check(&mut self, states: &mut [State], si: usize, x: Vec2) -> Result<bool, PlanError> {
-        if self.bound_allows(states[si].bound) {
-            // Unit tests read every state anyway, to see that the bounds hold.
-            #[cfg(test)]
-            {
-                let r = self.read(states[si].sleeve, x)?;
-                crate::planner::bound_cases::TOPO_ASTAR.spared((r.length, r.wrap), states[si].bound);
-            }
-            return Ok(true);
-        }
-        let r = self.read(states[si].sleeve, x)?;
-        states[si].bound = TetherBounds::read(r);
-        #[cfg(test)]
-        crate::planner::bound_cases::TOPO_ASTAR.read(!self.allows(r));
-        Ok(self.allows(r))
+    /// Whether a state at `x` in sleeve `sleeve` with bounds `bound` keeps within the limits
+    /// ([`TetherLimits::check`]).
+    fn check(&mut self, sleeve: u32, x: Vec2, bound: &mut TetherBounds) -> Result<bool, PlanError> {
+        let limits = self.limits;
+        limits.check(bound, &audit::TOPO_ASTAR, || self.read(sleeve, x))
     }
 }
 
@@ -294,7 +269,7 @@ impl Planner for TopoAstar {
             }
             let p = pos(cell);
             if let Some(t) = &mut tethers
-                && !t.check(&mut states, si as usize, p)?
+                && !t.check(sleeve, p, &mut states[si as usize].bound)?
             {
                 states[si as usize].dead = true;
                 banned.insert((cell, Box::new([sleeve as i32])));
@@ -323,12 +298,8 @@ impl Planner for TopoAstar {
                             let goal_sleeve = a.step(sleeve, p, req.goal)?;
                             t.enter(goal_sleeve, sleeve, p, req.goal);
                             let clearance = scene.segment_sdf(p, req.goal, r).0 + r;
-                            let bound = states[si as usize].bound.after(p, req.goal, clearance);
-                            let ok = t.bound_allows(bound) || {
-                                let read = t.read(goal_sleeve, req.goal)?;
-                                t.allows(read)
-                            };
-                            (!ok).then_some(ids.len())
+                            let mut bound = states[si as usize].bound.after(p, req.goal, clearance);
+                            (!t.check(goal_sleeve, req.goal, &mut bound)?).then_some(ids.len())
                         }
                         _ => first_vertex_over_tether_limits(req, &mut self.space, limit, capstan, &path, r)?,
                     };
@@ -429,7 +400,7 @@ mod tests {
             );
         }
         assert!(plans >= 6, "{plans} of 12 searches found a path");
-        bound_cases::TOPO_ASTAR.assert_exercised(1000, 10);
+        audit::TOPO_ASTAR.assert_exercised(1000, 10);
     }
 
     #[test]

@@ -10,7 +10,7 @@
 //! the limits), and the first node where the tether breaks either is pruned with its subtree
 //! (every branch through it breaks it there) as the tree grows on.
 
-use crate::planner::{SpaceCache, TetherBounds, bounds_hold, check_capstan, check_tether_length};
+use crate::planner::{SpaceCache, TetherBounds, TetherLimits, audit, check_capstan, check_tether_length};
 use crate::rrt_connect::sample_in_bounds;
 use crate::tree::{Tree, steer};
 use crate::{PlanError, PlanOutcome, PlanRequest, PlanStats, Planner, StopCondition};
@@ -20,7 +20,6 @@ use std::collections::HashMap;
 use tmpd_geom::Vec2;
 use tmpd_topo::{
     CapstanVeto, DEFAULT_THRESHOLD, SearchTether, TautReading, TetherState, Veto, VetoMode, add_segment_winding,
-    within_limits,
 };
 
 /// Topo-RRT parameters; defaults from the paper and its code.
@@ -123,13 +122,13 @@ impl Planner for TopoRrt {
             _ => None,
         };
         let root = if checked { req.tether.or(own_root.as_ref()) } else { None };
-        let root_bounds = root.map(|t| TetherBounds::read(t.reading()));
+        let root_bounds = root.map(|t| (TetherBounds::read(t.reading()), TetherLimits::new(limit, capstan, t.space())));
         for restart in 0..=self.cfg.restarts {
             let mut tree = Tree::new(req.start);
             let mut wind: Vec<f64> = vec![0.0; m]; // node-major winding vectors of the branches
             // Under a length budget or a capstan veto, by node: its tether where one was kept, and
             // bounds on its length and wrap angle where it was checked (few nodes are).
-            let mut checks = root.zip(root_bounds).map(|(t, b)| BranchChecks::new(t, b));
+            let mut checks = root.zip(root_bounds).map(|(t, (b, l))| BranchChecks::new(t, b, l));
             for _ in 0..self.cfg.iterations {
                 if clock.should_stop(it) {
                     return Err(PlanError::Timeout { best: None, iterations: it, time_s: clock.elapsed_s() });
@@ -162,7 +161,7 @@ impl Planner for TopoRrt {
                         continue;
                     }
                     if let Some(c) = &mut checks
-                        && !c.branch_within(&mut tree, i, onward + r, req, limit, capstan)?
+                        && !c.branch_within(&mut tree, i, onward + r, req.goal)?
                     {
                         continue;
                     }
@@ -184,8 +183,7 @@ impl Planner for TopoRrt {
 struct BranchChecks<'a> {
     /// The root's tether.
     root: &'a TetherState,
-    /// Whether bounds may spare readings ([`bounds_hold`]).
-    bounded: bool,
+    limits: TetherLimits,
     /// The tethers kept, the root's aside.
     tethers: HashMap<usize, SearchTether>,
     bounds: HashMap<usize, TetherBounds>,
@@ -194,10 +192,10 @@ struct BranchChecks<'a> {
 }
 
 impl<'a> BranchChecks<'a> {
-    fn new(root: &'a TetherState, bounds: TetherBounds) -> Self {
+    fn new(root: &'a TetherState, bounds: TetherBounds, limits: TetherLimits) -> Self {
         Self {
             root,
-            bounded: bounds_hold(root.space()),
+            limits,
             tethers: HashMap::new(),
             bounds: HashMap::from([(0, bounds)]),
             clearance: vec![f64::INFINITY],
@@ -210,56 +208,27 @@ impl<'a> BranchChecks<'a> {
     /// cannot keep them within the limits; the first node over a limit is pruned with its subtree
     /// (`false`). The readings come from one tether moved down the branch ([`BranchTether`]),
     /// kept at the last node it reached.
-    fn branch_within(
-        &mut self,
-        tree: &mut Tree,
-        i: usize,
-        onward: f64,
-        req: &PlanRequest,
-        limit: Option<f64>,
-        capstan: Option<CapstanVeto>,
-    ) -> Result<bool, PlanError> {
-        let allows = |r: TautReading| within_limits(limit, capstan, (r.length, r.wrap));
-        let bounded = self.bounded;
-        let bound_allows = |bound: TetherBounds| bounded && within_limits(limit, capstan, bound.get());
+    fn branch_within(&mut self, tree: &mut Tree, i: usize, onward: f64, goal: Vec2) -> Result<bool, PlanError> {
+        let (limits, root) = (self.limits, self.root);
         let branch = tree.branch(i);
         let mut work = BranchTether::default();
         // The root's bounds are its reading's: known.
         let known = branch.iter().rposition(|k| self.bounds.contains_key(k)).unwrap_or(0);
         for w in known + 1..branch.len() {
             let (parent, k) = (branch[w - 1], branch[w]);
-            let bound = self.bounds[&parent].after(tree.point(parent), tree.point(k), self.clearance[k]);
-            if bound_allows(bound) {
-                // Unit tests read every node anyway, to see that the bounds hold.
-                #[cfg(test)]
-                {
-                    let read = work.read(tree, self.root, &self.tethers, &branch[..=w])?;
-                    crate::planner::bound_cases::TOPO_RRT.spared((read.length, read.wrap), bound);
-                }
-                self.bounds.insert(k, bound);
-                continue;
-            }
-            let read = work.read(tree, self.root, &self.tethers, &branch[..=w])?;
-            #[cfg(test)]
-            crate::planner::bound_cases::TOPO_RRT.read(!allows(read));
-            if !allows(read) {
+            let mut bound = self.bounds[&parent].after(tree.point(parent), tree.point(k), self.clearance[k]);
+            let read = || work.read(tree, root, &self.tethers, &branch[..=w]);
+            if !limits.check(&mut bound, &audit::TOPO_RRT, read)? {
                 tree.prune(k);
                 return Ok(false);
             }
-            self.bounds.insert(k, TetherBounds::read(read));
+            self.bounds.insert(k, bound);
         }
-        if bound_allows(self.bounds[&i].after(tree.point(i), req.goal, onward)) {
-            work.keep(&mut self.tethers);
-            return Ok(true);
-        }
-        work.read(tree, self.root, &self.tethers, &branch)?;
+        let mut bound = self.bounds[&i].after(tree.point(i), goal, onward);
+        let read = || work.read_on(tree, root, &self.tethers, &branch, goal);
+        let within = limits.check(&mut bound, &audit::TOPO_RRT, read)?;
         work.keep(&mut self.tethers);
-        let mut t = match self.tethers.get(&i) {
-            Some(t) => t.copy(),
-            None => self.root.for_search(),
-        };
-        t.extend(&[req.goal])?;
-        Ok(allows(t.reading()))
+        Ok(within)
     }
 }
 
@@ -292,6 +261,22 @@ impl BranchTether {
         Ok(t.reading())
     }
 
+    /// Reads the tether of the last node of `branch` moved on to `to` (a copy: the tether stays
+    /// at the node).
+    fn read_on(
+        &mut self,
+        tree: &Tree,
+        root: &TetherState,
+        tethers: &HashMap<usize, SearchTether>,
+        branch: &[usize],
+        to: Vec2,
+    ) -> Result<TautReading, PlanError> {
+        self.read(tree, root, tethers, branch)?;
+        let mut t = self.0.as_ref().expect("just read").1.copy();
+        t.extend(&[to])?;
+        Ok(t.reading())
+    }
+
     /// Keeps the tether at the node it reached.
     fn keep(self, tethers: &mut HashMap<usize, SearchTether>) {
         if let Some((at, t)) = self.0 {
@@ -320,6 +305,6 @@ mod tests {
                 usize::from(TopoRrt::new(cfg).plan(&case.request(0.02), &StopCondition::time(60.0), &mut rng).is_ok());
         }
         assert!(plans >= 6, "{plans} of 12 searches found a path");
-        bound_cases::TOPO_RRT.assert_exercised(100, 5);
+        audit::TOPO_RRT.assert_exercised(100, 5);
     }
 }

@@ -17,7 +17,7 @@
 //! remains depends on the tether now and not on how it got there.
 
 use crate::planner::{
-    SpaceCache, StopClock, TetherBounds, bounds_hold, check_capstan, check_tether_length,
+    SpaceCache, StopClock, TetherBounds, TetherLimits, audit, check_capstan, check_tether_length,
     first_vertex_over_tether_limits,
 };
 use crate::tangent_graph::{QueryGraph, TangentGraph};
@@ -28,9 +28,7 @@ use std::cmp::Reverse;
 use std::collections::{BinaryHeap, HashMap};
 use std::sync::Arc;
 use tmpd_geom::{Vec2, polyline_length};
-use tmpd_topo::{
-    CapstanVeto, DEFAULT_THRESHOLD, SearchTether, TautReading, Veto, VetoMode, add_segment_winding, within_limits,
-};
+use tmpd_topo::{CapstanVeto, DEFAULT_THRESHOLD, SearchTether, Veto, VetoMode, add_segment_winding};
 
 /// Topo-VG parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -242,15 +240,13 @@ impl TopoVg {
         // bounds from the last reading ([`TetherBounds`]) cannot keep it within the limits.
         let mut tethers: Vec<Option<SearchTether>> = Vec::new();
         let mut bounds: Vec<TetherBounds> = Vec::new();
-        let mut bounded = false;
+        let mut limits = None;
         if tethered {
             let root = self.space.search_tether(req)?;
-            bounded = bounds_hold(root.space());
+            limits = Some(TetherLimits::new(limit, capstan, root.space()));
             bounds.push(TetherBounds::read(root.reading()));
             tethers.push(Some(root));
         }
-        let allows = |r: TautReading| within_limits(limit, capstan, (r.length, r.wrap));
-        let bound_allows = |b: TetherBounds| bounded && within_limits(limit, capstan, b.get());
         // The states off the queue by (vertex, winding key): paths of one class have one winding
         // vector, so only those are compared by class (a rounding that split one class over two
         // keys would only repeat work).
@@ -279,7 +275,7 @@ impl TopoVg {
             if g.is_infinite() {
                 continue; // superseded by a shorter state of the same (vertex, key)
             }
-            if tethered {
+            if let Some(limits) = limits {
                 if s > 0 {
                     let parent = states[s].parent as usize;
                     let e = &q.edges[states[parent].vertex][states[s].edge as usize];
@@ -292,23 +288,10 @@ impl TopoVg {
                         // Every point of the path is the robot's radius or more from every obstacle.
                         b = b.after(prev, p, req.robot_radius);
                         prev = p;
-                        if bound_allows(b) {
-                            // Unit tests read every vertex anyway, to see that the bounds hold.
-                            #[cfg(test)]
-                            {
-                                let r = t.reading();
-                                crate::planner::bound_cases::TOPO_VG.spared((r.length, r.wrap), b);
-                            }
-                            continue;
-                        }
-                        let r = t.reading();
-                        #[cfg(test)]
-                        crate::planner::bound_cases::TOPO_VG.read(!allows(r));
-                        if !allows(r) {
+                        if !limits.check(&mut b, &audit::TOPO_VG, || Ok(t.reading()))? {
                             allowed = false;
                             break;
                         }
-                        b = TetherBounds::read(r);
                     }
                     if !allowed {
                         continue;
@@ -429,7 +412,7 @@ mod tests {
         }
         assert!(plans >= 6, "{plans} of 12 searches found a path");
         assert!(relaxed >= 1, "no search found its path the relaxed way");
-        bound_cases::TOPO_VG.assert_exercised(500, 10);
-        bound_cases::PATH_CHECK.assert_exercised(20, 1);
+        audit::TOPO_VG.assert_exercised(500, 10);
+        audit::PATH_CHECK.assert_exercised(20, 1);
     }
 }
