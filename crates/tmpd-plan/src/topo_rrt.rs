@@ -9,6 +9,13 @@
 //! tether read only where the bounds from the last reading up the branch cannot keep it within
 //! the limits), and the first node where the tether breaks either is pruned with its subtree
 //! (every branch through it breaks it there) as the tree grows on.
+//!
+//! Once a branch has failed that check, the tree checks each node as it adds it, and an extension
+//! the limits refuse is tried once more from the nearest node of another homotopy class, drawn at
+//! random. Without that a region the tree reached first by a class that cannot go on stays its
+//! own: the nearest node to every sample beyond is that class's, and the class that could go on
+//! (one that unwinds first, say) never grows through. Without a budget or a capstan veto, or until
+//! a check fails, the tree is the paper's.
 
 use crate::planner::{SpaceCache, TetherBounds, TetherLimits, audit, check_capstan, check_tether_length};
 use crate::rrt_connect::sample_in_bounds;
@@ -44,9 +51,9 @@ pub struct TopoRrtConfig {
     /// Tether length budget (`None`: none): the taut tether of history ∪ every prefix of the path
     /// stays within it. Checked at every vertex of a branch that reaches the goal (each node's
     /// bounds made once, on the first branch through it, and its tether read only where they do
-    /// not suffice); the first node over the budget is
-    /// pruned with its subtree. (A veto at the goal alone, without the pruning, fails: the one
-    /// tree reaches the goal's region by one class only.)
+    /// not suffice); the first node over the budget is pruned with its subtree, and from then on
+    /// every node is checked as it is added (module docs). (A veto at the goal alone, without the
+    /// pruning, fails: the one tree reaches the goal's region by one class only.)
     pub tether_length: Option<f64>,
     /// The capstan (snag) veto (`None`: none, the paper's): `e^{μθ} < max_ratio` at every vertex,
     /// checked and pruned like the length budget.
@@ -129,6 +136,9 @@ impl Planner for TopoRrt {
             // Under a length budget or a capstan veto, by node: its tether where one was kept, and
             // bounds on its length and wrap angle where it was checked (few nodes are).
             let mut checks = root.zip(root_bounds).map(|(t, (b, l))| BranchChecks::new(t, b, l));
+            // Once a branch has failed the check: the nodes by class, and each node is checked
+            // as it is added.
+            let mut classes: Option<Classes> = None;
             for _ in 0..self.cfg.iterations {
                 if clock.should_stop(it) {
                     return Err(PlanError::Timeout { best: None, iterations: it, time_s: clock.elapsed_s() });
@@ -136,23 +146,39 @@ impl Planner for TopoRrt {
                 it += 1;
                 let q =
                     if rng.random_bool(self.cfg.goal_bias) { req.goal } else { sample_in_bounds(req.scene, r, rng) };
-                let n = tree.nearest(q);
-                let from = tree.point(n);
-                let to = steer(from, q, step);
-                let clearance = req.scene.segment_clearance(from, to, r);
-                if clearance < 0.0 {
-                    continue;
-                }
-                w.copy_from_slice(&wind[n * m..(n + 1) * m]);
-                add_segment_winding(from, to, &centers, &mut w);
-                if !veto.allows_sum(&base, &w) {
-                    continue;
-                }
-                let i = tree.add(to, n);
-                wind.extend_from_slice(&w);
-                if let Some(c) = &mut checks {
+                // Once checks are eager, an extension the limits refuse is tried once more from
+                // the nearest node of another class, drawn at random: a region that the tree
+                // reached first by a class that cannot go on is otherwise closed to every other.
+                let mut n = tree.nearest(q);
+                let mut retry = classes.is_some();
+                let node = loop {
+                    let from = tree.point(n);
+                    let to = steer(from, q, step);
+                    let clearance = req.scene.segment_clearance(from, to, r);
+                    if clearance < 0.0 {
+                        break None;
+                    }
+                    w.copy_from_slice(&wind[n * m..(n + 1) * m]);
+                    add_segment_winding(from, to, &centers, &mut w);
+                    if !veto.allows_sum(&base, &w) {
+                        break None;
+                    }
+                    let i = tree.add(to, n);
+                    wind.extend_from_slice(&w);
+                    let Some(c) = &mut checks else { break Some(i) };
                     c.clearance.push(clearance + r);
-                }
+                    let Some(classes) = &mut classes else { break Some(i) };
+                    if c.node_within(&mut tree, i)? {
+                        classes.add(&tree, &wind, &centers, i);
+                        break Some(i);
+                    }
+                    match classes.nearest_in_another(&tree, n, q, rng).filter(|_| retry) {
+                        Some(k) => (n, retry) = (k, false),
+                        None => break None,
+                    }
+                };
+                let Some(i) = node else { continue };
+                let to = tree.point(i);
                 let onward =
                     if to.dist(req.goal) <= step { req.scene.segment_clearance(to, req.goal, r) } else { -1.0 };
                 if onward >= 0.0 {
@@ -163,6 +189,7 @@ impl Planner for TopoRrt {
                     if let Some(c) = &mut checks
                         && !c.branch_within(&mut tree, i, onward + r, req.goal)?
                     {
+                        classes.get_or_insert_with(|| Classes::new(&tree, &wind, &centers));
                         continue;
                     }
                     let mut path = tree.path_to(i);
@@ -176,6 +203,56 @@ impl Planner for TopoRrt {
             }
         }
         Err(PlanError::TreesExhausted { trees: self.cfg.restarts + 1, iterations_per_tree: self.cfg.iterations })
+    }
+}
+
+/// The nodes of a tree by the homotopy class of their branches: the class of a branch from the
+/// root to `x` is the winding vector of the loop it closes with the segment from `x` back to the
+/// root, an integer per obstacle.
+struct Classes {
+    ids: HashMap<Vec<i64>, usize>,
+    members: Vec<Vec<usize>>,
+    /// Per node, its class (`usize::MAX`: not classed, a node that was refused).
+    of: Vec<usize>,
+}
+
+impl Classes {
+    /// Classes every node of the tree not pruned (`wind`: the branches' winding vectors,
+    /// node-major).
+    fn new(tree: &Tree, wind: &[f64], centers: &[Vec2]) -> Self {
+        let mut c = Self { ids: HashMap::new(), members: Vec::new(), of: Vec::new() };
+        for i in 0..tree.len() {
+            if tree.point(i).x.is_finite() {
+                c.add(tree, wind, centers, i);
+            }
+        }
+        c
+    }
+
+    /// Classes node `i`.
+    fn add(&mut self, tree: &Tree, wind: &[f64], centers: &[Vec2], i: usize) {
+        let m = centers.len();
+        let mut loop_winding = wind[i * m..(i + 1) * m].to_vec();
+        add_segment_winding(tree.point(i), tree.point(0), centers, &mut loop_winding);
+        let key: Vec<i64> = loop_winding.iter().map(|w| w.round() as i64).collect();
+        let next = self.members.len();
+        let id = *self.ids.entry(key).or_insert(next);
+        if id == next {
+            self.members.push(Vec::new());
+        }
+        self.members[id].push(i);
+        self.of.resize(i + 1, usize::MAX);
+        self.of[i] = id;
+    }
+
+    /// The node nearest to `q` in a class other than node `n`'s, drawn uniformly.
+    fn nearest_in_another(&self, tree: &Tree, n: usize, q: Vec2, rng: &mut dyn Rng) -> Option<usize> {
+        let own = self.of.get(n).copied().unwrap_or(usize::MAX);
+        let others = self.members.len().checked_sub(1).filter(|&k| k > 0)?;
+        let id = rng.random_range(0..others);
+        let id = if id >= own { id + 1 } else { id };
+        let d = |k: &usize| tree.point(*k).dist(q);
+        self.members[id].iter().filter(|k| d(k).is_finite()).min_by(|a, b| d(a).total_cmp(&d(b))).copied()
     }
 }
 
@@ -209,9 +286,32 @@ impl<'a> BranchChecks<'a> {
     /// (`false`). The readings come from one tether moved down the branch ([`BranchTether`]),
     /// kept at the last node it reached.
     fn branch_within(&mut self, tree: &mut Tree, i: usize, onward: f64, goal: Vec2) -> Result<bool, PlanError> {
-        let (limits, root) = (self.limits, self.root);
         let branch = tree.branch(i);
         let mut work = BranchTether::default();
+        let mut within = self.nodes_within(tree, &branch, &mut work)?;
+        if within {
+            let mut bound = self.bounds[&i].after(tree.point(i), goal, onward);
+            let read = || work.read_on(tree, self.root, &self.tethers, &branch, goal);
+            within = self.limits.check(&mut bound, &audit::TOPO_RRT, read)?;
+        }
+        work.keep(&mut self.tethers);
+        Ok(within)
+    }
+
+    /// Whether the tether keeps within the limits at node `i`, just added, and every node above
+    /// it not checked yet; the first node over a limit is pruned with its subtree.
+    fn node_within(&mut self, tree: &mut Tree, i: usize) -> Result<bool, PlanError> {
+        let mut work = BranchTether::default();
+        let within = self.nodes_within(tree, &tree.branch(i), &mut work)?;
+        work.keep(&mut self.tethers);
+        Ok(within)
+    }
+
+    /// Gives bounds to the nodes of `branch` (root first) below the last that has them, reading
+    /// where the bounds cannot keep a node within the limits; prunes the first node over a limit
+    /// with its subtree (`false`).
+    fn nodes_within(&mut self, tree: &mut Tree, branch: &[usize], work: &mut BranchTether) -> Result<bool, PlanError> {
+        let (limits, root) = (self.limits, self.root);
         // The root's bounds are its reading's: known.
         let known = branch.iter().rposition(|k| self.bounds.contains_key(k)).unwrap_or(0);
         for w in known + 1..branch.len() {
@@ -224,11 +324,7 @@ impl<'a> BranchChecks<'a> {
             }
             self.bounds.insert(k, bound);
         }
-        let mut bound = self.bounds[&i].after(tree.point(i), goal, onward);
-        let read = || work.read_on(tree, root, &self.tethers, &branch, goal);
-        let within = limits.check(&mut bound, &audit::TOPO_RRT, read)?;
-        work.keep(&mut self.tethers);
-        Ok(within)
+        Ok(true)
     }
 }
 

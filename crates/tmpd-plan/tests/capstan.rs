@@ -104,3 +104,29 @@ fn topo_astar_gives_up_on_a_goal_every_path_to_which_snags() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn topo_rrt_unwinds_through_a_corridor_that_the_snagging_class_reached_first() {
+    // A benchmark step (fixture): the tether runs from the anchor along a corridor and round a
+    // post, and the goal lies back along the corridor. The tree reaches the corridor first
+    // straight from the start, a class that snags (e^{0.3θ} ≥ 5) partway along it; only the class
+    // that first goes back round the post gets through. Before a refused extension was retried
+    // from another class, 21 trees of 50 000 iterations failed here for every seed tried.
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/snag_corridor.json")).unwrap();
+    let case: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let scene = Scene::from_json_str(&case["scene"].to_string()).unwrap();
+    let point = |v: &serde_json::Value| Vec2::new(v[0].as_f64().unwrap(), v[1].as_f64().unwrap());
+    let history: Vec<Vec2> = case["history"].as_array().unwrap().iter().map(point).collect();
+    let goal = point(&case["goal"]);
+    let tether = TetherState::from_path(Arc::new(FreeSpace::new(&scene).unwrap()), &history).unwrap();
+    let veto = CapstanVeto { mu: MU, max_ratio: 5.0 };
+    for seed in 0..3 {
+        let cfg = TopoRrtConfig { capstan: Some(veto), ..Default::default() };
+        let req = PlanRequest { scene: &scene, robot_radius: 0.05, start: tether.end(), goal, tether: Some(&tether) };
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let path = TopoRrt::new(cfg).plan(&req, &StopCondition::time(60.0), &mut rng).unwrap().path;
+        let (after, max, w) = ratios(&tether, &path);
+        assert!(max < 5.0 && after < 5.0 && w < 0.95, "seed {seed}: {after} at the end, {max} along, |W| {w}");
+    }
+}
