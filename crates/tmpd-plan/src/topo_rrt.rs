@@ -172,6 +172,10 @@ impl Planner for TopoRrt {
                         classes.add(&tree, &wind, &centers, i);
                         break Some(i);
                     }
+                    // Refused nodes go: kept pruned, each would lengthen every nearest-node scan.
+                    tree.pop();
+                    wind.truncate(i * m);
+                    c.clearance.pop();
                     match classes.nearest_in_another(&tree, n, q, rng).filter(|_| retry) {
                         Some(k) => (n, retry) = (k, false),
                         None => break None,
@@ -288,12 +292,12 @@ impl<'a> BranchChecks<'a> {
     fn branch_within(&mut self, tree: &mut Tree, i: usize, onward: f64, goal: Vec2) -> Result<bool, PlanError> {
         let branch = tree.branch(i);
         let mut work = BranchTether::default();
-        let mut within = self.nodes_within(tree, &branch, &mut work)?;
-        if within {
-            let mut bound = self.bounds[&i].after(tree.point(i), goal, onward);
-            let read = || work.read_on(tree, self.root, &self.tethers, &branch, goal);
-            within = self.limits.check(&mut bound, &audit::TOPO_RRT, read)?;
+        if !self.nodes_within(tree, &branch, &mut work)? {
+            return Ok(false); // the tether read last is at the node pruned
         }
+        let mut bound = self.bounds[&i].after(tree.point(i), goal, onward);
+        let read = || work.read(tree, self.root, &self.tethers, &branch, Some(goal));
+        let within = self.limits.check(&mut bound, &audit::TOPO_RRT, read)?;
         work.keep(&mut self.tethers);
         Ok(within)
     }
@@ -303,7 +307,10 @@ impl<'a> BranchChecks<'a> {
     fn node_within(&mut self, tree: &mut Tree, i: usize) -> Result<bool, PlanError> {
         let mut work = BranchTether::default();
         let within = self.nodes_within(tree, &tree.branch(i), &mut work)?;
-        work.keep(&mut self.tethers);
+        // Every node may be read here: a tether kept at each would take a sleeve per node.
+        if within && work.extended >= KEEP_EVERY {
+            work.keep(&mut self.tethers);
+        }
         Ok(within)
     }
 
@@ -317,7 +324,7 @@ impl<'a> BranchChecks<'a> {
         for w in known + 1..branch.len() {
             let (parent, k) = (branch[w - 1], branch[w]);
             let mut bound = self.bounds[&parent].after(tree.point(parent), tree.point(k), self.clearance[k]);
-            let read = || work.read(tree, root, &self.tethers, &branch[..=w]);
+            let read = || work.read(tree, root, &self.tethers, &branch[..=w], None);
             if !limits.check(&mut bound, &audit::TOPO_RRT, read)? {
                 tree.prune(k);
                 return Ok(false);
@@ -332,50 +339,72 @@ impl<'a> BranchChecks<'a> {
 /// extended node by node as far as a node is read (one copy per branch checked, not one per node
 /// read).
 #[derive(Default)]
-struct BranchTether(Option<(usize, SearchTether)>);
+struct BranchTether {
+    /// The node it has reached, and the tether.
+    at: Option<(usize, SearchTether)>,
+    /// The points it was extended by since it was copied.
+    extended: usize,
+}
+
+/// Once every node is checked as it is added, a node's tether is kept only where it was extended
+/// by this many points or more since the copy it was made from.
+const KEEP_EVERY: usize = 8;
 
 impl BranchTether {
-    /// Reads the tether of the last node of `branch` (root first).
+    /// Reads the tether of the last node of `branch` (root first), or with `onward`, of that node
+    /// moved on to it (the tether stays at the node). Where every move since the tether it starts
+    /// from stays in that tether's last triangle, it reads that one there (no copy, no extension).
     fn read(
         &mut self,
         tree: &Tree,
         root: &TetherState,
         tethers: &HashMap<usize, SearchTether>,
         branch: &[usize],
+        onward: Option<Vec2>,
     ) -> Result<TautReading, PlanError> {
         let last = branch[branch.len() - 1];
-        let (at, t) = self.0.get_or_insert_with(|| match branch.iter().rev().find(|k| tethers.contains_key(k)) {
-            Some(&k) => (k, tethers[&k].copy()),
+        let x = onward.unwrap_or(tree.point(last));
+        let kept = || branch.iter().rposition(|k| tethers.contains_key(k));
+        let from = match &self.at {
+            Some((at, _)) => branch.iter().position(|k| k == at).expect("the tether is on the branch"),
+            None => kept().unwrap_or(0),
+        };
+        let held =
+            |holds: &dyn Fn(Vec2) -> bool| branch[from + 1..].iter().map(|&k| tree.point(k)).chain(onward).all(holds);
+        let shortcut = match (&self.at, kept()) {
+            (Some((_, t)), _) => held(&|p| t.holds(p)).then(|| t.reading_at(x)),
+            (None, Some(k)) => held(&|p| tethers[&branch[k]].holds(p)).then(|| tethers[&branch[k]].reading_at(x)),
+            (None, None) => held(&|p| root.holds(p)).then(|| root.reading_at(x)),
+        };
+        if let Some(Some(r)) = shortcut {
+            return Ok(r);
+        }
+        let (at, t) = self.at.get_or_insert_with(|| match kept() {
+            Some(k) => (branch[k], tethers[&branch[k]].copy()),
             None => (branch[0], root.for_search()),
         });
         if *at != last {
-            let from = branch.iter().position(|&k| k == *at).expect("the tether is on the branch");
             let points: Vec<Vec2> = branch[from + 1..].iter().map(|&k| tree.point(k)).collect();
             t.extend(&points)?;
+            self.extended += points.len();
             *at = last;
         }
-        Ok(t.reading())
-    }
-
-    /// Reads the tether of the last node of `branch` moved on to `to` (a copy: the tether stays
-    /// at the node).
-    fn read_on(
-        &mut self,
-        tree: &Tree,
-        root: &TetherState,
-        tethers: &HashMap<usize, SearchTether>,
-        branch: &[usize],
-        to: Vec2,
-    ) -> Result<TautReading, PlanError> {
-        self.read(tree, root, tethers, branch)?;
-        let mut t = self.0.as_ref().expect("just read").1.copy();
-        t.extend(&[to])?;
-        Ok(t.reading())
+        match onward {
+            None => Ok(t.reading()),
+            Some(to) => match t.reading_at(to) {
+                Some(r) => Ok(r),
+                None => {
+                    let mut moved = t.copy();
+                    moved.extend(&[to])?;
+                    Ok(moved.reading())
+                }
+            },
+        }
     }
 
     /// Keeps the tether at the node it reached.
     fn keep(self, tethers: &mut HashMap<usize, SearchTether>) {
-        if let Some((at, t)) = self.0 {
+        if let Some((at, t)) = self.at {
             tethers.insert(at, t);
         }
     }

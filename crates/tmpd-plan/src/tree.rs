@@ -31,6 +31,14 @@ impl Tree {
         self.len() - 1
     }
 
+    /// Removes the last node added (one with no children yet).
+    pub fn pop(&mut self) {
+        debug_assert!(self.len() > 1, "the root stays");
+        self.xs.pop();
+        self.ys.pop();
+        self.parent.pop();
+    }
+
     /// Index of the node nearest to `q`.
     pub fn nearest(&self, q: Vec2) -> usize {
         let mut best = (f64::INFINITY, 0);

@@ -221,8 +221,17 @@ impl TetherState {
         self.reading_at(x).map(|r| (r.length, r.wrap))
     }
 
-    fn reading_at(&self, x: Vec2) -> Option<TautReading> {
-        self.space.holds(*self.sleeve.last()?, x).then(|| self.read_drawn(x))
+    /// [`TetherState::reading`] with the robot at `x` instead, where `x` lies in the last triangle
+    /// of the sleeve; `None` where it does not.
+    pub fn reading_at(&self, x: Vec2) -> Option<TautReading> {
+        self.holds(x).then(|| self.read_drawn(x))
+    }
+
+    /// Whether `x` lies in the last triangle of the sleeve: a move there from the tether's end, or
+    /// a chain of such moves, crosses no edge, so [`TetherState::reading_at`] reads the tether
+    /// moved there.
+    pub fn holds(&self, x: Vec2) -> bool {
+        self.sleeve.last().is_some_and(|&t| self.space.holds(t, x))
     }
 
     fn read_drawn(&self, x: Vec2) -> TautReading {
@@ -423,6 +432,11 @@ impl SearchTether {
     /// of the sleeve ([`TetherState::length_and_wrap_at`]); `None` where it does not.
     pub fn reading_at(&self, x: Vec2) -> Option<TautReading> {
         self.0.reading_at(x)
+    }
+
+    /// [`TetherState::holds`].
+    pub fn holds(&self, x: Vec2) -> bool {
+        self.0.holds(x)
     }
 
     /// [`TetherState::capstan_ratio`].

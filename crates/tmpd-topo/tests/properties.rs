@@ -164,6 +164,37 @@ proptest! {
     }
 
     #[test]
+    fn a_tether_read_at_a_point_of_its_last_triangle_reads_as_one_moved_there_to_the_bit(
+        scene_seed in 0u64..1000,
+        path_seed in 0u64..10_000,
+        step in 0.005f64..0.1,
+    ) {
+        // Short moves along the path (an RRT's steps): where the move's end lies in the last
+        // triangle of the sleeve, `reading_at` gives what extending the tether there gives.
+        let scene = common::scene(scene_seed);
+        let space = Arc::new(FreeSpace::new(&scene).unwrap());
+        let path = common::test_path(&scene, path_seed);
+        let mut t = TetherState::new(space, path[0]).unwrap().for_search();
+        let mut held = 0;
+        for w in path.windows(2) {
+            let n = (w[0].dist(w[1]) / step).ceil().max(1.0) as usize;
+            for k in 1..=n {
+                let p = w[0] + (w[1] - w[0]) * (k as f64 / n as f64);
+                let at = t.reading_at(p);
+                prop_assert_eq!(at.is_some(), t.holds(p));
+                t.extend(&[p]).unwrap();
+                if let Some(a) = at {
+                    let b = t.reading();
+                    prop_assert_eq!((a.length.to_bits(), a.wrap.to_bits()), (b.length.to_bits(), b.wrap.to_bits()));
+                    prop_assert_eq!(a.last_piece, b.last_piece);
+                    held += 1;
+                }
+            }
+        }
+        prop_assert!(held > 0, "no move stayed in its triangle");
+    }
+
+    #[test]
     fn the_drawings_kept_between_extensions_give_what_a_fresh_drawing_gives_to_the_bit(
         scene_seed in 0u64..1000,
         path_seed in 0u64..10_000,
