@@ -167,6 +167,7 @@ impl Planner for TopoRrt {
                     wind.extend_from_slice(&w);
                     let Some(c) = &mut checks else { break Some(i) };
                     c.clearance.push(clearance + r);
+                    c.bounds.push(None);
                     let Some(classes) = &mut classes else { break Some(i) };
                     if c.node_within(&mut tree, i)? {
                         classes.add(&tree, &wind, &centers, i);
@@ -176,6 +177,7 @@ impl Planner for TopoRrt {
                     tree.pop();
                     wind.truncate(i * m);
                     c.clearance.pop();
+                    c.bounds.pop();
                     match classes.nearest_in_another(&tree, n, q, rng).filter(|_| retry) {
                         Some(k) => (n, retry) = (k, false),
                         None => break None,
@@ -267,20 +269,20 @@ struct BranchChecks<'a> {
     limits: TetherLimits,
     /// The tethers kept, the root's aside.
     tethers: HashMap<usize, SearchTether>,
-    bounds: HashMap<usize, TetherBounds>,
+    /// Per node, its bounds where it was checked.
+    bounds: Vec<Option<TetherBounds>>,
     /// Per node, how far the move into it keeps from every obstacle (the tree checked it free).
     clearance: Vec<f64>,
 }
 
 impl<'a> BranchChecks<'a> {
     fn new(root: &'a TetherState, bounds: TetherBounds, limits: TetherLimits) -> Self {
-        Self {
-            root,
-            limits,
-            tethers: HashMap::new(),
-            bounds: HashMap::from([(0, bounds)]),
-            clearance: vec![f64::INFINITY],
-        }
+        Self { root, limits, tethers: HashMap::new(), bounds: vec![Some(bounds)], clearance: vec![f64::INFINITY] }
+    }
+
+    /// Node `k`'s bounds (checked).
+    fn bound(&self, k: usize) -> TetherBounds {
+        self.bounds[k].expect("a checked node")
     }
 
     /// Whether the tether keeps within the limits at every node of the branch to node `i` and
@@ -295,7 +297,7 @@ impl<'a> BranchChecks<'a> {
         if !self.nodes_within(tree, &branch, &mut work)? {
             return Ok(false); // the tether read last is at the node pruned
         }
-        let mut bound = self.bounds[&i].after(tree.point(i), goal, onward);
+        let mut bound = self.bound(i).after(tree.point(i), goal, onward);
         let read = || work.read(tree, self.root, &self.tethers, &branch, Some(goal));
         let within = self.limits.check(&mut bound, &audit::TOPO_RRT, read)?;
         work.keep(&mut self.tethers);
@@ -320,16 +322,16 @@ impl<'a> BranchChecks<'a> {
     fn nodes_within(&mut self, tree: &mut Tree, branch: &[usize], work: &mut BranchTether) -> Result<bool, PlanError> {
         let (limits, root) = (self.limits, self.root);
         // The root's bounds are its reading's: known.
-        let known = branch.iter().rposition(|k| self.bounds.contains_key(k)).unwrap_or(0);
+        let known = branch.iter().rposition(|&k| self.bounds[k].is_some()).unwrap_or(0);
         for w in known + 1..branch.len() {
             let (parent, k) = (branch[w - 1], branch[w]);
-            let mut bound = self.bounds[&parent].after(tree.point(parent), tree.point(k), self.clearance[k]);
+            let mut bound = self.bound(parent).after(tree.point(parent), tree.point(k), self.clearance[k]);
             let read = || work.read(tree, root, &self.tethers, &branch[..=w], None);
             if !limits.check(&mut bound, &audit::TOPO_RRT, read)? {
                 tree.prune(k);
                 return Ok(false);
             }
-            self.bounds.insert(k, bound);
+            self.bounds[k] = Some(bound);
         }
         Ok(true)
     }
@@ -364,14 +366,19 @@ impl BranchTether {
     ) -> Result<TautReading, PlanError> {
         let last = branch[branch.len() - 1];
         let x = onward.unwrap_or(tree.point(last));
-        let kept = || branch.iter().rposition(|k| tethers.contains_key(k));
+        // Where the tether starts: the one moved down the branch so far, else the nearest kept
+        // up the branch (`None`: the root's).
+        let kept = match &self.at {
+            Some(_) => None,
+            None => branch.iter().rposition(|k| tethers.contains_key(k)),
+        };
         let from = match &self.at {
             Some((at, _)) => branch.iter().position(|k| k == at).expect("the tether is on the branch"),
-            None => kept().unwrap_or(0),
+            None => kept.unwrap_or(0),
         };
         let held =
             |holds: &dyn Fn(Vec2) -> bool| branch[from + 1..].iter().map(|&k| tree.point(k)).chain(onward).all(holds);
-        let shortcut = match (&self.at, kept()) {
+        let shortcut = match (&self.at, kept) {
             (Some((_, t)), _) => held(&|p| t.holds(p)).then(|| t.reading_at(x)),
             (None, Some(k)) => held(&|p| tethers[&branch[k]].holds(p)).then(|| tethers[&branch[k]].reading_at(x)),
             (None, None) => held(&|p| root.holds(p)).then(|| root.reading_at(x)),
@@ -379,7 +386,7 @@ impl BranchTether {
         if let Some(Some(r)) = shortcut {
             return Ok(r);
         }
-        let (at, t) = self.at.get_or_insert_with(|| match kept() {
+        let (at, t) = self.at.get_or_insert_with(|| match kept {
             Some(k) => (branch[k], tethers[&branch[k]].copy()),
             None => (branch[0], root.for_search()),
         });
