@@ -10,9 +10,11 @@
 //! the limits), and the first node where the tether breaks either is pruned with its subtree
 //! (every branch through it breaks it there) as the tree grows on.
 //!
-//! Once a branch has failed that check, the tree checks each node as it adds it, and an extension
-//! the limits refuse is tried once more from the nearest node of another homotopy class, drawn at
-//! random. Without that a region the tree reached first by a class that cannot go on stays its
+//! Once a branch has failed that check, the tree checks each node as it adds it (and drops the
+//! ones refused), and an extension the limits refuse is tried once more from the nearest node of
+//! another class, drawn at random. Classes are told apart by the integer winding vector of the loop
+//! a branch closes with the segment back to the root ([`Classes`]; coarser than the homotopy class,
+//! which suffices for the retry). Without that a region the tree reached first by a class that cannot go on stays its
 //! own: the nearest node to every sample beyond is that class's, and the class that could go on
 //! (one that unwinds first, say) never grows through. Without a budget or a capstan veto, or until
 //! a check fails, the tree is the paper's.
@@ -52,7 +54,7 @@ pub struct TopoRrtConfig {
     /// stays within it. Checked at every vertex of a branch that reaches the goal (each node's
     /// bounds made once, on the first branch through it, and its tether read only where they do
     /// not suffice); the first node over the budget is pruned with its subtree, and from then on
-    /// every node is checked as it is added (module docs). (A veto at the goal alone, without the
+    /// every node is checked as it is added and dropped if over (module docs). (A veto at the goal alone, without the
     /// pruning, fails: the one tree reaches the goal's region by one class only.)
     pub tether_length: Option<f64>,
     /// The capstan (snag) veto (`None`: none, the paper's): `e^{μθ} < max_ratio` at every vertex,
@@ -178,7 +180,7 @@ impl Planner for TopoRrt {
                     wind.truncate(i * m);
                     c.clearance.pop();
                     c.bounds.pop();
-                    match classes.nearest_in_another(&tree, n, q, rng).filter(|_| retry) {
+                    match retry.then(|| classes.nearest_in_another(&tree, n, q, rng)).flatten() {
                         Some(k) => (n, retry) = (k, false),
                         None => break None,
                     }
@@ -251,12 +253,16 @@ impl Classes {
         self.of[i] = id;
     }
 
-    /// The node nearest to `q` in a class other than node `n`'s, drawn uniformly.
+    /// The node nearest to `q` in a class other than node `n`'s, the class drawn uniformly from
+    /// those with a node left (not pruned).
     fn nearest_in_another(&self, tree: &Tree, n: usize, q: Vec2, rng: &mut dyn Rng) -> Option<usize> {
-        let own = self.of.get(n).copied().unwrap_or(usize::MAX);
-        let others = self.members.len().checked_sub(1).filter(|&k| k > 0)?;
-        let id = rng.random_range(0..others);
-        let id = if id >= own { id + 1 } else { id };
+        let own = self.of.get(n).copied();
+        let live = |id: &usize| Some(*id) != own && self.members[*id].iter().any(|&k| tree.point(k).x.is_finite());
+        let ids: Vec<usize> = (0..self.members.len()).filter(live).collect();
+        if ids.is_empty() {
+            return None;
+        }
+        let id = ids[rng.random_range(0..ids.len())];
         let d = |k: &usize| tree.point(*k).dist(q);
         self.members[id].iter().filter(|k| d(k).is_finite()).min_by(|a, b| d(a).total_cmp(&d(b))).copied()
     }

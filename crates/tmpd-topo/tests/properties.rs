@@ -169,29 +169,35 @@ proptest! {
         path_seed in 0u64..10_000,
         step in 0.005f64..0.1,
     ) {
-        // Short moves along the path (an RRT's steps): where the move's end lies in the last
-        // triangle of the sleeve, `reading_at` gives what extending the tether there gives.
+        // Short moves along the path (an RRT's steps), read from a copy made some moves before:
+        // where every move since lies in the copy's last triangle, `reading_at` on the copy gives
+        // what extending the tether there gives.
         let scene = common::scene(scene_seed);
         let space = Arc::new(FreeSpace::new(&scene).unwrap());
         let path = common::test_path(&scene, path_seed);
         let mut t = TetherState::new(space, path[0]).unwrap().for_search();
-        let mut held = 0;
+        // The moves since `source` was copied, and whether they all stayed in its last triangle.
+        let (mut source, mut since, mut inside, mut chained) = (t.copy(), 0, true, 0);
         for w in path.windows(2) {
             let n = (w[0].dist(w[1]) / step).ceil().max(1.0) as usize;
             for k in 1..=n {
                 let p = w[0] + (w[1] - w[0]) * (k as f64 / n as f64);
-                let at = t.reading_at(p);
-                prop_assert_eq!(at.is_some(), t.holds(p));
+                let at = source.reading_at(p);
+                prop_assert_eq!(at.is_some(), source.holds(p));
+                inside &= at.is_some();
+                since += 1;
                 t.extend(&[p]).unwrap();
-                if let Some(a) = at {
-                    let b = t.reading();
+                if inside {
+                    let (a, b) = (at.unwrap(), t.reading());
                     prop_assert_eq!((a.length.to_bits(), a.wrap.to_bits()), (b.length.to_bits(), b.wrap.to_bits()));
                     prop_assert_eq!(a.last_piece, b.last_piece);
-                    held += 1;
+                    chained += usize::from(since > 1);
+                } else {
+                    (source, since, inside) = (t.copy(), 0, true);
                 }
             }
         }
-        prop_assert!(held > 0, "no move stayed in its triangle");
+        prop_assert!(chained > 0, "no two moves stayed in one triangle");
     }
 
     #[test]
