@@ -12,12 +12,12 @@
 //!
 //! Once a branch has failed that check, the tree checks each node as it adds it (and drops the
 //! ones refused), and an extension the limits refuse is tried once more from the nearest node of
-//! another class, drawn at random. Classes are told apart by the integer winding vector of the loop
-//! a branch closes with the segment back to the root ([`Classes`]; coarser than the homotopy class,
-//! which suffices for the retry). Without that a region the tree reached first by a class that cannot go on stays its
-//! own: the nearest node to every sample beyond is that class's, and the class that could go on
-//! (one that unwinds first, say) never grows through. Without a budget or a capstan veto, or until
-//! a check fails, the tree is the paper's.
+//! another class, drawn at random. Classes are told apart by the integer winding vector of the
+//! loop a branch closes with the segment back to the root ([`Classes`]; coarser than the homotopy
+//! class, which suffices for the retry). Without that a region the tree reached first by a class
+//! that cannot go on stays its own: the nearest node to every sample beyond is that class's, and
+//! the class that could go on (one that unwinds first, say) never grows through. Without a budget
+//! or a capstan veto, or until a check fails, the tree is the paper's.
 
 use crate::planner::{SpaceCache, TetherBounds, TetherLimits, audit, check_capstan, check_tether_length};
 use crate::rrt_connect::sample_in_bounds;
@@ -54,8 +54,9 @@ pub struct TopoRrtConfig {
     /// stays within it. Checked at every vertex of a branch that reaches the goal (each node's
     /// bounds made once, on the first branch through it, and its tether read only where they do
     /// not suffice); the first node over the budget is pruned with its subtree, and from then on
-    /// every node is checked as it is added and dropped if over (module docs). (A veto at the goal alone, without the
-    /// pruning, fails: the one tree reaches the goal's region by one class only.)
+    /// every node is checked as it is added and dropped if over (module docs). (A veto at the
+    /// goal alone, without the pruning, fails: the one tree reaches the goal's region by one class
+    /// only.)
     pub tether_length: Option<f64>,
     /// The capstan (snag) veto (`None`: none, the paper's): `e^{μθ} < max_ratio` at every vertex,
     /// checked and pruned like the length budget.
@@ -148,9 +149,8 @@ impl Planner for TopoRrt {
                 it += 1;
                 let q =
                     if rng.random_bool(self.cfg.goal_bias) { req.goal } else { sample_in_bounds(req.scene, r, rng) };
-                // Once checks are eager, an extension the limits refuse is tried once more from
-                // the nearest node of another class, drawn at random: a region that the tree
-                // reached first by a class that cannot go on is otherwise closed to every other.
+                // Once checks are eager, a refused extension is retried from another class (module
+                // docs).
                 let mut n = tree.nearest(q);
                 let mut retry = classes.is_some();
                 let node = loop {
@@ -214,13 +214,13 @@ impl Planner for TopoRrt {
     }
 }
 
-/// The nodes of a tree by the homotopy class of their branches: the class of a branch from the
-/// root to `x` is the winding vector of the loop it closes with the segment from `x` back to the
-/// root, an integer per obstacle.
+/// The nodes of a tree by the class of their branches: the class of a branch from the root to `x`
+/// is the winding vector of the loop it closes with the segment from `x` back to the root, an
+/// integer per obstacle.
 struct Classes {
     ids: HashMap<Vec<i64>, usize>,
     members: Vec<Vec<usize>>,
-    /// Per node, its class (`usize::MAX`: not classed, a node that was refused).
+    /// Per node, its class (`usize::MAX`: not classed, a node pruned before the classes were made).
     of: Vec<usize>,
 }
 
@@ -374,13 +374,12 @@ impl BranchTether {
         let x = onward.unwrap_or(tree.point(last));
         // Where the tether starts: the one moved down the branch so far, else the nearest kept
         // up the branch (`None`: the root's).
-        let kept = match &self.at {
-            Some(_) => None,
-            None => branch.iter().rposition(|k| tethers.contains_key(k)),
-        };
-        let from = match &self.at {
-            Some((at, _)) => branch.iter().position(|k| k == at).expect("the tether is on the branch"),
-            None => kept.unwrap_or(0),
+        let (from, kept) = match &self.at {
+            Some((at, _)) => (branch.iter().position(|k| k == at).expect("the tether is on the branch"), None),
+            None => {
+                let kept = branch.iter().rposition(|k| tethers.contains_key(k));
+                (kept.unwrap_or(0), kept)
+            }
         };
         let held =
             |holds: &dyn Fn(Vec2) -> bool| branch[from + 1..].iter().map(|&k| tree.point(k)).chain(onward).all(holds);
