@@ -7,7 +7,9 @@ use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 use std::sync::Arc;
 use tmpd_geom::{Vec2, polyline_length};
-use tmpd_topo::{FreeSpace, PATH_TOLERANCE, TetherState, winding_number, winding_number_atan2, winding_vector};
+use tmpd_topo::{
+    FreeSpace, PATH_TOLERANCE, TautReading, TetherState, winding_number, winding_number_atan2, winding_vector,
+};
 
 /// `cases` cases from a fixed seed, so CI is reproducible; `PROPTEST_CASES` and
 /// `PROPTEST_RNG_SEED` override them for deeper searches.
@@ -23,6 +25,13 @@ fn cfg(cases: u32) -> ProptestConfig {
 }
 
 /// Interior vertices where the polyline turns: `(prev, bend, next)`.
+/// Two readings equal to the bit: length, wrap and last free piece.
+fn same_reading(a: TautReading, b: TautReading) -> Result<(), TestCaseError> {
+    prop_assert_eq!((a.length.to_bits(), a.wrap.to_bits()), (b.length.to_bits(), b.wrap.to_bits()));
+    prop_assert_eq!(a.last_piece, b.last_piece);
+    Ok(())
+}
+
 fn bends(p: &[Vec2]) -> impl Iterator<Item = (Vec2, Vec2, Vec2)> + '_ {
     p.windows(3)
         .filter(|w| (w[1] - w[0]).cross(w[2] - w[1]).abs() > 1e-12 * (w[1] - w[0]).norm() * (w[2] - w[1]).norm())
@@ -151,9 +160,8 @@ proptest! {
             t.extend(&[p]).unwrap();
             s.extend(&[p]).unwrap();
             s = s.copy();
-            let (a, b) = (t.reading(), s.reading());
-            prop_assert_eq!((a.length.to_bits(), a.wrap.to_bits()), (b.length.to_bits(), b.wrap.to_bits()));
-            prop_assert_eq!(a.last_piece, b.last_piece);
+            let a = t.reading();
+            same_reading(a, s.reading())?;
             prop_assert_eq!(t.homotopy_key(), s.homotopy_key());
             prop_assert_eq!(s.sleeve(), &s.homotopy_key().0[..]);
             let taut = t.taut();
@@ -188,9 +196,7 @@ proptest! {
                 since += 1;
                 t.extend(&[p]).unwrap();
                 if inside {
-                    let (a, b) = (at.unwrap(), t.reading());
-                    prop_assert_eq!((a.length.to_bits(), a.wrap.to_bits()), (b.length.to_bits(), b.wrap.to_bits()));
-                    prop_assert_eq!(a.last_piece, b.last_piece);
+                    same_reading(at.unwrap(), t.reading())?;
                     chained += usize::from(since > 1);
                 } else {
                     (source, since, inside) = (t.copy(), 0, true);
