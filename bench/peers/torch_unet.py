@@ -46,6 +46,11 @@ os.environ.setdefault("MKL_NUM_THREADS", str(THREADS))
 # several times slower. --omp-passive makes them sleep instead (for a machine that is not idle).
 if "--omp-passive" in sys.argv:
     os.environ["OMP_WAIT_POLICY"] = "PASSIVE"
+# --avx2: both sides on 8-lane AVX2 vectors on an AVX-512 machine (what an AVX2 machine runs):
+# PyTorch's ATen kernels and oneDNN's convolutions capped at AVX2, tmpd's kernels forced to AVX2.
+if "--avx2" in sys.argv:
+    os.environ["ATEN_CPU_CAPABILITY"] = "avx2"
+    os.environ["ONEDNN_MAX_CPU_ISA"] = "AVX2"
 
 import torch  # noqa: E402
 from torch import nn  # noqa: E402
@@ -338,13 +343,13 @@ def time_torch(forward_runs, train_runs):
     return net, res
 
 
-def time_ours(forward_runs, train_runs):
+def time_ours(forward_runs, train_runs, avx2=False):
     # One candle thread, as the tmpd binary sets it (candle's own pool spin-waits between ops).
     env = dict(os.environ, RAYON_NUM_THREADS=str(THREADS), CANDLE_NUM_THREADS=os.environ.get("CANDLE_NUM_THREADS", "1"))
     cmd = [
         "cargo", "run", "--release", "-q", "-p", "tmpd-diffusion", "--example", "network_timing", "--",
         "--forward-runs", str(forward_runs), "--train-runs", str(train_runs),
-    ]
+    ] + (["--avx2"] if avx2 else [])
     print("+ " + " ".join(cmd), file=sys.stderr, flush=True)
     out = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True)
     if out.returncode != 0:
@@ -365,6 +370,8 @@ def main():
                          "into the PyTorch network with the same names and shapes, and exit")
     ap.add_argument("--omp-passive", action="store_true",
                     help="OMP_WAIT_POLICY=PASSIVE for PyTorch (fairer when the machine is not idle)")
+    ap.add_argument("--avx2", action="store_true",
+                    help="both sides on AVX2 vectors (PyTorch: ATEN_CPU_CAPABILITY, ONEDNN_MAX_CPU_ISA; tmpd: --avx2)")
     ap.add_argument("--rounds", type=int, default=1,
                     help="time both sides this many times, alternating which goes first; report medians")
     ap.add_argument("--peak-ghz", type=float, help="clock for the FP32 peak (default: from lscpu)")
@@ -394,17 +401,17 @@ def main():
             print(f"round {r + 1} of {args.rounds}", file=sys.stderr, flush=True)
         ours = None
         if args.ours and r % 2 == 0:
-            ours = time_ours(args.forward_runs, args.train_runs)
+            ours = time_ours(args.forward_runs, args.train_runs, args.avx2)
         net, theirs = time_torch(args.forward_runs, args.train_runs)
         if args.ours and r % 2 == 1:
-            ours = time_ours(args.forward_runs, args.train_runs)
+            ours = time_ours(args.forward_runs, args.train_runs, args.avx2)
         if ours is not None and ours.get("params") != OURS_PARAMS:
             sys.exit(f"tmpd's network reports {ours.get('params')} parameters, expected {OURS_PARAMS}")
         rounds.append((ours, theirs))
     keys = ["forward_b50_ms", "forward_b70_ms", "train_b128_ms", "fwd_bwd_b128_ms"]
     if args.ours and all("direct_forward_b50_ms" in o for o, _ in rounds):
-        # Our forward on the direct kernels (which the sampler does not use yet, see
-        # docs/reference.md) against the same PyTorch forward.
+        # Our forward on the fast kernels, Winograd's F(4, 5) and the direct ones (which the
+        # sampler does not use yet, see docs/reference.md), against the same PyTorch forward.
         for _, t in rounds:
             t["direct_forward_b50_ms"], t["direct_forward_b70_ms"] = t["forward_b50_ms"], t["forward_b70_ms"]
         keys += ["direct_forward_b50_ms", "direct_forward_b70_ms"]
@@ -433,8 +440,8 @@ def main():
     ]
     if "direct_forward_b50_ms" in keys:
         cols += [
-            ("forward B=50, direct kernels", "direct_forward_b50_ms", forward_flops(net, 50)),
-            ("forward B=70, direct kernels", "direct_forward_b70_ms", forward_flops(net, 70)),
+            ("forward B=50, fast kernels", "direct_forward_b50_ms", forward_flops(net, 50)),
+            ("forward B=70, fast kernels", "direct_forward_b70_ms", forward_flops(net, 70)),
         ]
     rows = [("GFLOP per call", [f"{f / 1e9:.2f}" for _, _, f in cols])]
 
@@ -463,7 +470,9 @@ def main():
     print(f"2 threads each (PyTorch OMP_WAIT_POLICY: {omp}); medians of {args.forward_runs} forwards / {args.train_runs} training steps "
           f"after warm-up{f', then medians over {len(rounds)} rounds (alternating which side runs first)' if len(rounds) > 1 else ''}. train step = noising + forward + loss + backward + clip + Adam + EMA; "
           f"fwd + bwd = forward + backward only (tmpd's `network` bench). FLOPs: 2 x MACs of "
-          f"conv/linear layers, training = 3 x forward. Peak: {peak_desc}.")
+          f"conv/linear layers, training = 3 x forward, the same count for both sides (Winograd's F(4, 5) "
+          f"does the 5-tap convolutions with 2.5x fewer multiply-adds, so tmpd's figures are the throughput "
+          f"of the direct algorithm's work and can exceed the peak). Peak: {peak_desc}.")
 
     if args.json:
         out = {

@@ -25,7 +25,7 @@ fn main() -> Result<()> {
             let bias = Tensor::zeros(c.min(128), DType::F32, &dev)?;
             let geom = ConvGeom::new(1, 2);
             let mut row = format!("B={b:<4} C={c:<4} L={l:<3}");
-            for path in [ConvPath::Im2col, ConvPath::Shifted, ConvPath::Direct] {
+            for path in [ConvPath::Im2col, ConvPath::Shifted, ConvPath::Direct, ConvPath::Winograd] {
                 kernels::force_conv_path(path);
                 let fwd = best_ms(&|| kernels::conv1d(&x, &w, &bias, geom).map(|_| ()))?;
                 let both = best_ms(&|| kernels::conv1d(&x, &w, &bias, geom)?.sum_all()?.backward().map(|_| ()))?;

@@ -1,8 +1,9 @@
 //! Times our network the way `bench/peers/torch_unet.py` times PyTorch's, and prints one JSON line:
 //!
 //! - forward at B = 50 and 70 through [`InferenceUnet`], the network as `DiffusionModel` runs it
-//!   for sampling (no autograd, like `torch.no_grad()`; the GEMM paths); the same with the direct
-//!   kernels (`direct_forward_*`, [`InferenceUnet::with_direct_kernels`]); and, for comparison,
+//!   for sampling (no autograd, like `torch.no_grad()`; the GEMM paths); the same with the fast
+//!   kernels, Winograd's F(4, 5) and the direct ones (`direct_forward_*`,
+//!   [`InferenceUnet::with_direct_kernels`]); and, for comparison,
 //!   through candle's graph (`TemporalUnet::forward` on the weights as plain tensors);
 //! - the training step at B = 128: `Trainer::train_step` (noising with inpainting, forward, loss,
 //!   backward, gradient-norm clip, Adam, EMA update);
@@ -13,7 +14,9 @@
 //!   × lanes × 2 × clock) overstates CPUs that split 512-bit FMAs into two 256-bit halves (AMD
 //!   Zen 4: half the formula's AVX-512 figure).
 //!
-//! `--gemm` runs the convolutions on the GEMM paths instead of the direct kernels; `--versus-gemm`
+//! `--gemm` runs the convolutions on the GEMM paths instead of the fast kernels; `--versus-gemm`
+//! (or `--versus-direct`: the direct kernels without Winograd; `--avx2`: the fast kernels on AVX2
+//! vectors, as an AVX2 machine runs them)
 //! adds both, call by call in turn (a before/after in one sitting). Medians after warm-up, on `RAYON_NUM_THREADS` threads (2 when unset):
 //! `CANDLE_NUM_THREADS=1 cargo run --release -p tmpd-diffusion --example network_timing [-- --forward-runs 30
 //! --train-runs 11]` (one candle thread, as the `tmpd` binary sets it).
@@ -59,10 +62,16 @@ fn main() -> Result<()> {
     let (forward_runs, train_runs) = (arg("--forward-runs", 30), arg("--train-runs", 11));
     // `--gemm`: the convolutions on the GEMM paths, as before the direct kernels (on every thread:
     // the choice is per thread).
+    // `--avx2`: the fast kernels on 8-lane AVX2 vectors even where AVX-512 is there (what an
+    // AVX2 machine runs).
     let gemm = std::env::args().any(|a| a == "--gemm");
-    if gemm {
-        set_conv_path(ConvPath::Gemm);
-    }
+    let avx2 = std::env::args().any(|a| a == "--avx2");
+    let default_path = match (gemm, avx2) {
+        (true, _) => ConvPath::Gemm,
+        (false, true) => ConvPath::WinogradAvx2,
+        (false, false) => ConvPath::Auto,
+    };
+    set_conv_path(default_path);
     // The peak before and after the timings (the best of both): this machine's speed drifts.
     let peak_before = fma_peak(threads);
     let dev = Device::Cpu;
@@ -105,13 +114,23 @@ fn main() -> Result<()> {
     let t = Tensor::from_vec((0..128u32).map(|i| i % 25).collect(), 128, &dev)?;
     let fwd_bwd_b128_ms = median_ms(2, train_runs, || net.forward(&x, &t)?.sqr()?.mean_all()?.backward().map(|_| ()))?;
 
-    // `--versus-gemm`: the sampler's forward (B = 70) and the training step with the direct kernels
-    // and with the GEMM paths, call by call in turn (a drift of the machine's speed then hits both).
-    let versus = if std::env::args().any(|a| a == "--versus-gemm") {
+    // `--versus-gemm` / `--versus-direct`: the forward (B = 70) and the training step on the
+    // default paths and on the GEMM paths (or the direct kernels without Winograd), call by call
+    // in turn (a drift of the machine's speed then hits both).
+    let peer = if std::env::args().any(|a| a == "--versus-gemm") {
+        Some(("gemm", ConvPath::Gemm))
+    } else if std::env::args().any(|a| a == "--versus-direct") {
+        Some(("direct", if avx2 { ConvPath::DirectAvx2 } else { ConvPath::Direct }))
+    } else {
+        None
+    };
+    let versus = if let Some((name, path)) = peer {
         let x: Vec<f32> = Tensor::randn(0f32, 1.0, (70, h, 2), &dev)?.flatten_all()?.to_vec1()?;
         let (mut fwd, mut train) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
         for run in 0..forward_runs.max(train_runs) + 2 {
-            for (i, (path, net)) in [(ConvPath::Auto, &direct), (ConvPath::Gemm, &fast)].into_iter().enumerate() {
+            for (i, (path, net)) in
+                [(default_path, &direct), (path, if name == "gemm" { &fast } else { &direct })].into_iter().enumerate()
+            {
                 set_conv_path(path);
                 let t0 = Instant::now();
                 net.forward(&x, 70, 5)?;
@@ -123,7 +142,7 @@ fn main() -> Result<()> {
                 }
             }
         }
-        set_conv_path(if gemm { ConvPath::Gemm } else { ConvPath::Auto });
+        set_conv_path(default_path);
         // The first two calls of each are warm-up.
         let med = |v: &mut Vec<f64>| {
             let mut v = v.split_off(2);
@@ -131,8 +150,8 @@ fn main() -> Result<()> {
             v[v.len() / 2]
         };
         serde_json::json!({
-            "forward_b70_ms": {"direct": med(&mut fwd[0]), "gemm": med(&mut fwd[1])},
-            "train_b128_ms": {"direct": med(&mut train[0]), "gemm": med(&mut train[1])},
+            "forward_b70_ms": {"default": med(&mut fwd[0]), name: med(&mut fwd[1])},
+            "train_b128_ms": {"default": med(&mut train[0]), name: med(&mut train[1])},
         })
     } else {
         serde_json::Value::Null
@@ -143,8 +162,8 @@ fn main() -> Result<()> {
     let out = serde_json::json!({
         "fma_peak_gflops": fma_peak_gflops,
         "fma_isa": fma_isa,
-        "conv_path": if gemm { "gemm" } else { "auto" },
-        "versus_gemm": versus,
+        "conv_path": format!("{default_path:?}").to_lowercase(),
+        "versus": versus,
         "threads": threads,
         "params": params,
         "forward_runs": forward_runs,
@@ -223,7 +242,9 @@ fn fma_chains(iters: usize) -> (f64, &'static str) {
             unsafe { _mm256_storeu_ps(out.as_mut_ptr(), s) };
             out.iter().sum()
         }
-        if std::arch::is_x86_feature_detected!("avx512f") {
+        // `--avx2`: the peak of the vectors the kernels then run on.
+        let narrow = std::env::args().any(|a| a == "--avx2");
+        if std::arch::is_x86_feature_detected!("avx512f") && !narrow {
             // SAFETY: the CPU has AVX-512F.
             std::hint::black_box(unsafe { wide(iters) });
             return ((iters * 24 * 16 * 2) as f64, "AVX-512");

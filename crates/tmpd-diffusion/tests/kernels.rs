@@ -105,12 +105,13 @@ fn conv1d_matches_candle() {
     }
 }
 
-/// The direct kernels (AVX-512 and AVX2, lengths a multiple of 16; elsewhere the same call runs
-/// the GEMM paths): every tap count, partial tiles of outputs (3, 9) and positions (B·L not a multiple of
-/// 96), and a single input channel, on all threads and on one.
+/// The direct kernels and Winograd's F(4, 5) for 5 taps (AVX-512 and AVX2, lengths a multiple
+/// of 16; elsewhere the same call runs the GEMM paths): every tap count, partial tiles of outputs
+/// (3, 9) and positions (B·L not a multiple of 96; groups of Winograd tiles cut short), and a
+/// single input channel, on all threads and on one.
 #[test]
 fn conv1d_direct_matches_candle_in_values_and_gradients() {
-    for path in [ConvPath::Direct, ConvPath::DirectAvx2] {
+    for path in [ConvPath::Direct, ConvPath::DirectAvx2, ConvPath::Winograd, ConvPath::WinogradAvx2] {
         kernels::force_conv_path(path);
         conv1d_direct_matches_candle();
     }
@@ -131,9 +132,9 @@ fn conv1d_direct_matches_candle() {
     }
 }
 
-/// The direct kernels past their blocks: inputs beyond one block of 64, positions beyond a panel
-/// (384) and a kernel-gradient block (1024), ten output tiles over the threads; and the same
-/// values and gradients to the bit on one thread and on all.
+/// The direct and Winograd kernels past their blocks: inputs beyond one block of 64, positions
+/// beyond a panel (384; Winograd's: 84 tiles) and a kernel-gradient block (1024), ten output
+/// tiles over the threads; and the same values and gradients to the bit on one thread and on all.
 #[test]
 fn conv1d_direct_blocks_match_candle_and_do_not_depend_on_the_threads() {
     let (b, cin, cout, l, k) = (20, 70, 40, 64, 5);
@@ -142,7 +143,7 @@ fn conv1d_direct_blocks_match_candle_and_do_not_depend_on_the_threads() {
     let fast = |a: &[Tensor]| kernels::conv1d(&a[0], &a[1], &a[2], geom);
     let reference = |a: &[Tensor]| kernels::conv1d_reference(&a[0], &a[1], &a[2], geom);
     let flat = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
-    for path in [ConvPath::Direct, ConvPath::DirectAvx2] {
+    for path in [ConvPath::Direct, ConvPath::DirectAvx2, ConvPath::Winograd, ConvPath::WinogradAvx2] {
         kernels::force_conv_path(path);
         agree(&args, &fast, &reference, &[0, 1, 2]);
         let (y1, g1) = value_and_grads(&args, &fast);

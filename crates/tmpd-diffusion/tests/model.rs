@@ -48,7 +48,7 @@ fn the_inference_network_equals_the_candle_network() {
         let noise = Tensor::randn(0f32, 0.2, var.shape(), &Device::Cpu).unwrap();
         var.set(&(var.as_tensor() + noise).unwrap()).unwrap();
     }
-    // The sampler's GEMM paths and the direct kernels.
+    // The sampler's GEMM paths and the fast kernels (Winograd and direct).
     let gemm = tmpd_diffusion::model::InferenceUnet::new(&net).unwrap();
     let direct = tmpd_diffusion::model::InferenceUnet::new(&net).unwrap().with_direct_kernels();
     for fast in [&gemm, &direct] {

@@ -5,7 +5,7 @@
 //! `in_dilation = 2` convolves the zero-stuffed input (`x[i]` at `2i`, zeros between) without
 //! materialising the zeros: the upsampling (transposed) convolution.
 
-use super::{Acc, Mat, conv1d_direct, gemm_into, gemm_serial, input_slice, min_len, sum_over_chunks};
+use super::{Acc, Mat, conv1d_direct, conv1d_winograd, gemm_into, gemm_serial, input_slice, min_len, sum_over_chunks};
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 use rayon::prelude::*;
 use std::sync::OnceLock;
@@ -13,7 +13,8 @@ use std::sync::OnceLock;
 /// Which algorithm a stride-1 "same" convolution uses (see [`super::force_conv_path`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ConvPath {
-    /// The direct kernels where they apply, else a GEMM path by layer shape.
+    /// Winograd's F(4, 5) where it applies, else the direct kernels where they apply, else a
+    /// GEMM path by layer shape.
     Auto,
     /// A GEMM path by layer shape, never the direct kernels (the choice before them).
     Gemm,
@@ -25,6 +26,22 @@ pub enum ConvPath {
     Direct,
     /// As `Direct`, on 8-lane AVX2 vectors even where AVX-512 is there (for tests).
     DirectAvx2,
+    /// As `Auto` (for tests and measurements).
+    Winograd,
+    /// As `Winograd`, on 8-lane AVX2 vectors even where AVX-512 is there (for tests).
+    WinogradAvx2,
+}
+
+impl ConvPath {
+    /// Whether the path takes Winograd's F(4, 5) where it applies.
+    fn winograd(self) -> bool {
+        matches!(self, Self::Auto | Self::Winograd | Self::WinogradAvx2)
+    }
+
+    /// Whether the path takes the direct kernels where they apply.
+    fn direct(self) -> bool {
+        self.winograd() || matches!(self, Self::Direct | Self::DirectAvx2)
+    }
 }
 
 /// Stride, zero padding and input dilation of a convolution.
@@ -115,7 +132,12 @@ impl Dims {
         // Measured (examples/conv_paths.rs): the shifted GEMMs win on long, narrow layers; on
         // short ones the boundary corrections outweigh the saved im2col.
         let wins = match super::conv_path() {
-            ConvPath::Auto | ConvPath::Gemm | ConvPath::Direct | ConvPath::DirectAvx2 => self.l >= 32,
+            ConvPath::Auto
+            | ConvPath::Gemm
+            | ConvPath::Direct
+            | ConvPath::DirectAvx2
+            | ConvPath::Winograd
+            | ConvPath::WinogradAvx2 => self.l >= 32,
             ConvPath::Im2col => false,
             ConvPath::Shifted => true,
         };
@@ -125,8 +147,13 @@ impl Dims {
     /// The padding of a stride-1 "same" convolution that the direct kernels take.
     fn direct_padding(&self, g: &ConvGeom) -> Option<usize> {
         let same = g.stride == 1 && g.in_dilation == 1 && self.k == 2 * g.padding + 1;
-        let wanted = matches!(super::conv_path(), ConvPath::Auto | ConvPath::Direct | ConvPath::DirectAvx2);
-        (same && wanted && conv1d_direct::applies(self, g.padding)).then_some(g.padding)
+        (same && super::conv_path().direct() && conv1d_direct::applies(self, g.padding)).then_some(g.padding)
+    }
+
+    /// The padding of a stride-1 "same" convolution that Winograd's F(4, 5) takes.
+    fn winograd_padding(&self, g: &ConvGeom) -> Option<usize> {
+        let same = g.stride == 1 && g.in_dilation == 1 && self.k == 2 * g.padding + 1;
+        (same && super::conv_path().winograd() && conv1d_winograd::applies(self, g.padding)).then_some(g.padding)
     }
 }
 
@@ -277,21 +304,25 @@ fn with_im2col<R>(x: &[f32], d: Dims, g: &ConvGeom, f: impl FnOnce(&[f32]) -> R)
     })
 }
 
+/// A kernel as the fast paths lay it out, packed on their first call, for callers whose weights
+/// stay fixed (the inference network).
+#[derive(Default)]
+pub(crate) struct Packed {
+    direct: OnceLock<Vec<f32>>,
+    winograd: OnceLock<Vec<f32>>,
+}
+
 /// `y [Cout, B·Lout] += W [Cout, Cin·K] · cols(x)` on raw slices (`y` holds the bias, or whatever
 /// the caller adds the convolution to): the forward of [`Conv1d`] and of the inference network.
-/// `packed` keeps `w` as the direct kernels lay it out, packed on their first call, for callers
-/// whose weights stay fixed.
-pub(crate) fn forward_into(
-    x: &[f32],
-    w: &[f32],
-    packed: Option<&OnceLock<Vec<f32>>>,
-    y: &mut [f32],
-    d: Dims,
-    g: &ConvGeom,
-) {
+pub(crate) fn forward_into(x: &[f32], w: &[f32], packed: Option<&Packed>, y: &mut [f32], d: Dims, g: &ConvGeom) {
     let n = d.n();
-    if let Some(p) = d.direct_padding(g) {
-        let packed = packed.map(|c| c.get_or_init(|| conv1d_direct::pack_forward(w, d.cout, d.cin, d.k)).as_slice());
+    if let Some(p) = d.winograd_padding(g) {
+        let packed =
+            packed.map(|c| c.winograd.get_or_init(|| conv1d_winograd::pack_forward(w, d.cout, d.cin)).as_slice());
+        conv1d_winograd::forward(x, w, packed, y, d, p);
+    } else if let Some(p) = d.direct_padding(g) {
+        let packed =
+            packed.map(|c| c.direct.get_or_init(|| conv1d_direct::pack_forward(w, d.cout, d.cin, d.k)).as_slice());
         conv1d_direct::forward(x, w, packed, y, d, p);
     } else if let Some(p) = d.same_padding(g) {
         shifted::forward(x, w, y, d, p);
@@ -372,6 +403,12 @@ impl CustomOp3 for Conv1dBackward {
         let (dw, db) = rest.split_at_mut(nw);
         for (co, v) in db.iter_mut().enumerate() {
             *v = super::group_norm_mish::row_sum(&gm[co * n..][..n]);
+        }
+        if let Some(p) = d.winograd_padding(&self.0) {
+            conv1d_winograd::backward_weight(x, gm, dw, d, p);
+            conv1d_winograd::backward_input(w, gm, dx, d, p);
+            let len = out.len();
+            return Ok((CpuStorage::F32(out), Shape::from(len)));
         }
         if let Some(p) = d.direct_padding(&self.0) {
             conv1d_direct::backward_weight(x, gm, dw, d, p);

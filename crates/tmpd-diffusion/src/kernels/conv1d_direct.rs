@@ -15,12 +15,13 @@
 //! The sums run in a fixed order that does not depend on the number of threads (the kernel
 //! gradient is split by output rows, never by positions).
 
+use super::Isa;
 use super::conv1d::Dims;
 use rayon::prelude::*;
 
 const LANES: usize = 16;
 /// Output rows per register tile.
-const ROWS: usize = 4;
+pub(super) const ROWS: usize = 4;
 /// Vectors of positions per register tile.
 const VECS: usize = 6;
 /// Positions per panel of the correlation (four tiles).
@@ -39,12 +40,12 @@ thread_local! {
 pub(super) fn applies(d: &Dims, p: usize) -> bool {
     let shape =
         d.l > 0 && d.l.is_multiple_of(LANES) && d.k == 2 * p + 1 && d.k <= 7 && d.b > 0 && d.cin > 0 && d.cout > 0;
-    shape && simd::isa().is_some()
+    shape && Isa::detect().is_some()
 }
 
 /// Runs `f` on `x [C, B, L]` copied to `[C, B, p + L + p]`, zeros at both ends of every sample,
 /// in this thread's reusable buffer.
-fn with_padded<R>(x: &[f32], c: usize, s: Shape, f: impl FnOnce(&[f32]) -> R) -> R {
+pub(super) fn with_padded<R>(x: &[f32], c: usize, s: Shape, f: impl FnOnce(&[f32]) -> R) -> R {
     let (l, p) = (s.l, s.p);
     assert_eq!(x.len(), c * s.n(), "direct conv: input of {} values, not {c} × {} × {l}", x.len(), s.b);
     super::with_scratch(&PADDED, |out| {
@@ -82,26 +83,26 @@ pub(super) fn pack_forward(w: &[f32], cout: usize, cin: usize, k: usize) -> Vec<
 /// A layer's geometry as the tiles see it: `b` samples of length `l`, `k` taps, `p` zeros of
 /// padding at each end of a sample.
 #[derive(Clone, Copy)]
-struct Shape {
-    b: usize,
-    l: usize,
+pub(super) struct Shape {
+    pub(super) b: usize,
+    pub(super) l: usize,
     k: usize,
-    p: usize,
+    pub(super) p: usize,
 }
 
 impl Shape {
     /// The geometry of a convolution on `d` with padding `p`.
-    fn of(d: &Dims, p: usize) -> Self {
+    pub(super) fn of(d: &Dims, p: usize) -> Self {
         Self { b: d.b, l: d.l, k: d.k, p }
     }
 
     /// Positions (columns) of all samples.
-    fn n(&self) -> usize {
+    pub(super) fn n(&self) -> usize {
         self.b * self.l
     }
 
     /// Length of one channel's padded rows.
-    fn row_len(&self) -> usize {
+    pub(super) fn row_len(&self) -> usize {
         self.b * (self.l + 2 * self.p)
     }
 }
@@ -120,7 +121,7 @@ fn correlate(x: &[f32], packed: &[f32], y: &mut [f32], outs: usize, ins: usize, 
     let (n, row_len, k) = (shape.n(), shape.row_len(), shape.k);
     let tile_len = ins * k * ROWS;
     with_padded(x, ins, shape, |xp| {
-        let Some(isa) = simd::isa() else { unreachable!("`applies` checked the instruction set") };
+        let Some(isa) = Isa::detect() else { unreachable!("`applies` checked the instruction set") };
         // The output rows of the tiles from `t0` on.
         let run = |t0: usize, rows: &mut [f32]| {
             for i0 in (0..ins).step_by(IN_BLOCK) {
@@ -141,13 +142,7 @@ fn correlate(x: &[f32], packed: &[f32], y: &mut [f32], outs: usize, ins: usize, 
                 }
             }
         };
-        let threads = super::threads();
-        if threads > 1 {
-            let per = outs.div_ceil(ROWS).div_ceil(threads);
-            y[..outs * n].par_chunks_mut(per * ROWS * n).enumerate().for_each(|(g, rows)| run(g * per, rows));
-        } else {
-            run(0, &mut y[..outs * n]);
-        }
+        super::over_tiles(&mut y[..outs * n], outs.div_ceil(ROWS), ROWS * n, run);
     });
 }
 
@@ -180,7 +175,7 @@ pub(super) fn backward_weight(x: &[f32], dy: &[f32], dw: &mut [f32], d: Dims, p:
     assert!(dw.len() == d.cout * cin * k && dy.len() == d.cout * n, "direct conv: gradient sizes");
     dw.fill(0.0);
     with_padded(x, cin, shape, |xp| {
-        let Some(isa) = simd::isa() else { unreachable!("`applies` checked the instruction set") };
+        let Some(isa) = Isa::detect() else { unreachable!("`applies` checked the instruction set") };
         let run = |t: usize, rows: &mut [f32]| {
             let valid = rows.len() / (cin * k);
             let dy_rows = &dy[t * ROWS * n..][..valid * n];
@@ -209,36 +204,9 @@ pub(super) fn backward_weight(x: &[f32], dy: &[f32], dw: &mut [f32], d: Dims, p:
 #[allow(unsafe_code, clippy::too_many_arguments, clippy::needless_range_loop)]
 mod simd {
     use super::{LANES, ROWS, Shape, VECS, padded_offset};
-    use crate::kernels::ConvPath;
+    use crate::kernels::Isa;
     #[cfg(target_arch = "x86_64")]
     use std::arch::x86_64::*;
-
-    /// The instruction sets the tiles are compiled for.
-    #[derive(Clone, Copy, PartialEq, Eq, Debug)]
-    enum Kind {
-        Avx512,
-        Avx2,
-    }
-
-    /// Proof that the CPU runs an instruction set: only [`isa`] makes one, after detecting it,
-    /// so the tiles' `#[target_feature]` calls are sound.
-    #[derive(Clone, Copy, PartialEq, Eq, Debug)]
-    pub(super) struct Isa(Kind);
-
-    /// The widest the CPU runs, if any (AVX2 where [`ConvPath::DirectAvx2`] is forced).
-    pub(super) fn isa() -> Option<Isa> {
-        #[cfg(target_arch = "x86_64")]
-        {
-            let narrow = crate::kernels::conv_path() == ConvPath::DirectAvx2;
-            if std::arch::is_x86_feature_detected!("avx512f") && !narrow {
-                return Some(Isa(Kind::Avx512));
-            }
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                return Some(Isa(Kind::Avx2));
-            }
-        }
-        None
-    }
 
     /// One tile of [`super::correlate`]: rows `[0, valid)` of `rows [valid, N]`, columns
     /// `[n0, n0 + vecs·16)`.
@@ -262,7 +230,7 @@ mod simd {
         // SAFETY: `applies` checked the instruction set; the assertions above bound every access
         // (see the module comment).
         unsafe {
-            if isa.0 == Kind::Avx2 {
+            if !isa.avx512() {
                 for j in 0..vecs {
                     correlate_avx2(xp, wt, rows, valid, n0 + j * LANES, ins, s);
                 }
@@ -364,7 +332,7 @@ mod simd {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: as in `correlate_tile`.
         unsafe {
-            if isa.0 == Kind::Avx2 {
+            if !isa.avx512() {
                 match s.k {
                     1 => weight_grad_avx2::<1>(&t, dw_rows),
                     3 => weight_grad_avx2::<3>(&t, dw_rows),

@@ -1,5 +1,6 @@
 //! Fast CPU kernels for the U-Net's hot operations, as candle custom ops with forward and
-//! backward: the convolutions as one batched im2col + GEMM, GroupNorm + Mish fused. On other
+//! backward: the convolutions by Winograd's F(4, 5) (5 taps), direct SIMD kernels (other stride-1
+//! "same" convolutions) or one batched im2col + GEMM, GroupNorm + Mish fused. On other
 //! devices (or other dtypes) the same functions fall back to candle's own ops, which are also the
 //! reference the kernels are tested against.
 //!
@@ -8,10 +9,11 @@
 
 mod conv1d;
 mod conv1d_direct;
+mod conv1d_winograd;
 mod group_norm_mish;
 
 pub use conv1d::{ConvGeom, ConvPath};
-pub(crate) use conv1d::{Dims as ConvDims, forward_into as conv1d_into};
+pub(crate) use conv1d::{Dims as ConvDims, Packed as PackedKernel, forward_into as conv1d_into};
 pub(crate) use group_norm_mish::{Dims as NormDims, Epilogue, forward_into as group_norm_mish_into, mish as mish_f32};
 
 use candle_core::{CpuStorage, DType, Layout, Result, Tensor};
@@ -21,6 +23,36 @@ thread_local! {
     static REFERENCE: Cell<bool> = const { Cell::new(false) };
     static SERIAL: Cell<bool> = const { Cell::new(false) };
     static CONV_PATH: Cell<ConvPath> = const { Cell::new(ConvPath::Auto) };
+}
+
+/// Proof that the CPU runs the instruction set the SIMD kernels are compiled for: only
+/// [`Isa::detect`] makes one, after detecting it, so their `#[target_feature]` calls are sound.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub(crate) struct Isa {
+    avx512: bool,
+}
+
+impl Isa {
+    /// The widest the CPU runs, if any: AVX-512 (F and DQ) or AVX2 + FMA (AVX2 where an AVX2
+    /// path is forced, see [`force_conv_path`]).
+    pub(crate) fn detect() -> Option<Self> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let narrow = matches!(conv_path(), ConvPath::DirectAvx2 | ConvPath::WinogradAvx2);
+            let avx2 = std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+            let avx512 =
+                std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq");
+            if avx2 {
+                return Some(Self { avx512: avx512 && !narrow });
+            }
+        }
+        None
+    }
+
+    /// Whether the kernels run on 512-bit vectors (else on AVX2's 256-bit ones).
+    pub(crate) fn avx512(self) -> bool {
+        self.avx512
+    }
 }
 
 /// A thread's reusable scratch buffer (see [`with_scratch`]).
@@ -46,8 +78,9 @@ pub(crate) fn conv_path() -> ConvPath {
     CONV_PATH.get()
 }
 
-/// Runs `f` with this thread's convolutions on the GEMM paths where they would take the direct
-/// kernels by default ([`ConvPath::Auto`]); a path forced by [`force_conv_path`] stays.
+/// Runs `f` with this thread's convolutions on the GEMM paths where they would take the fast
+/// kernels (Winograd's or the direct ones, by default or forced); a GEMM path forced by
+/// [`force_conv_path`] stays.
 pub(crate) fn without_direct<R>(f: impl FnOnce() -> R) -> R {
     /// Puts the thread's path back, also when `f` panics.
     struct Restore(ConvPath);
@@ -57,7 +90,7 @@ pub(crate) fn without_direct<R>(f: impl FnOnce() -> R) -> R {
         }
     }
     let _restore = Restore(CONV_PATH.get());
-    if CONV_PATH.get() == ConvPath::Auto {
+    if !matches!(CONV_PATH.get(), ConvPath::Im2col | ConvPath::Shifted) {
         CONV_PATH.set(ConvPath::Gemm);
     }
     f()
@@ -80,6 +113,20 @@ pub fn serial<R>(f: impl FnOnce() -> R) -> R {
 /// The threads a kernel's parallel loop may use.
 fn threads() -> usize {
     if SERIAL.get() { 1 } else { rayon::current_num_threads() }
+}
+
+/// Runs `run(first, part)` on one run of whole tiles per thread: `out` holds `tiles` tiles of
+/// `tile_len` values (the last may be shorter), and `part` starts at tile `first`. Each output
+/// is then computed on one thread, in an order that does not depend on the number of threads.
+fn over_tiles(out: &mut [f32], tiles: usize, tile_len: usize, run: impl Fn(usize, &mut [f32]) + Sync) {
+    use rayon::prelude::*;
+    let threads = threads();
+    if threads > 1 {
+        let per = tiles.div_ceil(threads);
+        out.par_chunks_mut(per * tile_len).enumerate().for_each(|(g, part)| run(g * per, part));
+    } else {
+        run(0, out);
+    }
 }
 
 /// The `with_min_len` of a kernel's parallel loop over `n` items: all on this thread when

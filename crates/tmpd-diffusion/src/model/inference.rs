@@ -10,11 +10,11 @@
 
 use super::{Conv1dBlock, ResidualTemporalBlock, TemporalUnet, UnetConfig, sinusoidal_embedding};
 use crate::kernels::{
-    ConvDims, ConvGeom, Epilogue, NormDims, conv1d_into, group_norm_mish_into, mish_f32, without_direct,
+    ConvDims, ConvGeom, Epilogue, NormDims, PackedKernel, conv1d_into, group_norm_mish_into, mish_f32, without_direct,
 };
 use candle_core::{Result, Tensor};
 use rayon::prelude::*;
-use std::sync::{Mutex, OnceLock};
+use std::sync::Mutex;
 
 fn values(t: &Tensor) -> Result<Vec<f32>> {
     t.flatten_all()?.to_vec1::<f32>()
@@ -43,11 +43,11 @@ impl Dense {
     }
 }
 
-/// A convolution: kernel `[cout, cin, k]` (and, once the direct kernels run it, as they lay it
+/// A convolution: kernel `[cout, cin, k]` (and, once the fast kernels run it, as they lay it
 /// out), bias, geometry.
 struct Conv {
     w: Vec<f32>,
-    packed: OnceLock<Vec<f32>>,
+    packed: PackedKernel,
     b: Vec<f32>,
     cin: usize,
     cout: usize,
@@ -64,7 +64,7 @@ impl Conv {
 
     fn from_parts(w: &Tensor, b: &Tensor, geom: ConvGeom) -> Result<Self> {
         let (cout, cin, k) = w.dims3()?;
-        Ok(Self { w: values(w)?, packed: OnceLock::new(), b: values(b)?, cin, cout, k, geom })
+        Ok(Self { w: values(w)?, packed: PackedKernel::default(), b: values(b)?, cin, cout, k, geom })
     }
 
     fn dims(&self, b: usize, l: usize) -> ConvDims {
@@ -175,7 +175,7 @@ pub struct InferenceUnet {
     final_block: Block,
     final_conv: Conv,
     scratch: Mutex<Vec<Scratch>>,
-    /// Whether the stride-1 convolutions take the direct kernels (see [`Self::with_direct_kernels`]).
+    /// Whether the stride-1 convolutions take the fast kernels (see [`Self::with_direct_kernels`]).
     direct: bool,
 }
 
@@ -212,11 +212,11 @@ impl InferenceUnet {
         })
     }
 
-    /// The same network with its stride-1 convolutions on the direct SIMD kernels: faster where
-    /// the CPU has them, but their sums run in another order than the GEMM paths', which changes
-    /// which samples win a plan's selection. The sampler keeps the GEMM paths, so that the
-    /// benchmark records in `docs/results` regenerate to the bit; training takes the direct
-    /// kernels (`kernels::conv1d`).
+    /// The same network with its stride-1 convolutions on the fast kernels (Winograd's F(4, 5)
+    /// for 5 taps, the direct SIMD kernels for the rest): faster where the CPU has them, but
+    /// their sums run in another order than the GEMM paths', which changes which samples win a
+    /// plan's selection. The sampler keeps the GEMM paths, so that the benchmark records in
+    /// `docs/results` regenerate to the bit; training takes the fast kernels (`kernels::conv1d`).
     pub fn with_direct_kernels(mut self) -> Self {
         self.direct = true;
         self
@@ -251,7 +251,7 @@ impl InferenceUnet {
         Ok(y)
     }
 
-    /// [`Self::forward_part`] on the GEMM paths or the direct kernels (see
+    /// [`Self::forward_part`] on the GEMM paths or the fast kernels (see
     /// [`Self::with_direct_kernels`]).
     fn forward_part_on_kernels(&self, x: &[f32], batch: usize, temb: &[f32]) -> Result<Vec<f32>> {
         if self.direct {
