@@ -6,14 +6,16 @@
 //! transforms are exact in f32 (small dyadic numbers); the kernel's is rounded once. Results
 //! differ from the direct sums by rounding only.
 //!
-//! Layout: the transformed input `V [Cin][tile][8]` keeps a tile's 8 points in consecutive lanes,
-//! so the sum over the channels is one FMA per (output, input) pair with the transformed kernel
-//! `U [Cout][Cin][8]`, packed per tile of [`ROWS`] outputs as `[tile][i][row][8]`. On AVX-512 a
-//! vector holds two tiles (the kernel's 8 values broadcast to both halves), on AVX2 one. The
-//! output transform runs on the accumulators, before they are added to `y`.
+//! Layout: the transformed input `V` keeps a tile's 8 points in consecutive lanes, so the sum over
+//! the channels is one FMA per (output, input) pair with the transformed kernel `U`, packed per
+//! tile of [`ROWS`] outputs as `[tile][i][row][8]`. On AVX-512 a vector holds two tiles (the
+//! kernel's 8 values broadcast to both halves), on AVX2 one. The output transform runs on the
+//! accumulators, before they are added to `y`. The kernel gradient sums `(A · dy) ⊙ V` along each
+//! channel's tiles and transforms the sums back with `Gᵀ`.
 //!
-//! Taken where `L` is a multiple of 16 (a register tile of four tiles never straddles two samples) on AVX-512 (F + DQ) or
-//! AVX2 + FMA. The sums run in a fixed order that does not depend on the number of threads.
+//! Taken where `L` is a multiple of 16 (a register tile's outputs never straddle two samples), on
+//! AVX-512 (F + DQ) or AVX2 + FMA. The sums run in a fixed order that does not depend on the
+//! number of threads.
 
 use super::Isa;
 use super::conv1d::Dims;
@@ -78,7 +80,7 @@ fn transforms() -> &'static Transforms {
         let product = |skip: Option<usize>| {
             let mut c = [0f64; ALPHA];
             c[0] = 1.0;
-            for (_, &a) in POINTS.iter().enumerate().filter(|&(k, _)| Some(k) != skip) {
+            for a in POINTS.iter().enumerate().filter(|&(k, _)| Some(k) != skip).map(|(_, &a)| a) {
                 for q in (0..ALPHA).rev() {
                     c[q] = if q > 0 { c[q - 1] } else { 0.0 } - a * c[q];
                 }
@@ -107,9 +109,9 @@ fn transforms() -> &'static Transforms {
     })
 }
 
-/// The kernel `w(o, i, kk)` of `outs × ins × 5` transformed and packed into `u` as `[tile][i][row][8]`,
-/// zero beyond the last output; `w(o, i)` gives the 5 taps of a pair. On all threads (the
-/// training step packs its kernels on every call).
+/// The kernel `w(o, i)` (the 5 taps of a pair) of `outs × ins` transformed and packed into `u` as
+/// `[tile][i][row][8]`, zero beyond the last output. On all threads (the training step packs its
+/// kernels on every call).
 fn pack_into(u: &mut Vec<f32>, outs: usize, ins: usize, w: impl Fn(usize, usize) -> [f32; K] + Sync) {
     let Some(isa) = Isa::detect() else { unreachable!("`applies` checked the instruction set") };
     let tile_len = ins * ROWS * ALPHA;
@@ -198,12 +200,13 @@ fn with_transformed<R>(x: &[f32], ins: usize, s: Shape, layout: Layout, f: impl 
     })
 }
 
-/// The block of group `g` (tiles `[c0, c0 + count)`) in the transformed input of `ins` channels.
+/// The block of the group of tiles `[c0, c0 + count)` in the transformed input of `ins` channels
+/// laid out by [`Layout::Groups`].
 fn group_block(v: &[f32], c0: usize, count: usize, ins: usize) -> &[f32] {
     &v[c0 * ins * ALPHA..][..count * ins * ALPHA]
 }
 
-/// `y [outs, N] += conv(x [ins, B, L])` on packed kernels `u` (see [`pack`]).
+/// `y [outs, N] += conv(x [ins, B, L])` on packed kernels `u` (see [`pack_into`]).
 fn correlate(x: &[f32], u: &[f32], y: &mut [f32], outs: usize, ins: usize, s: Shape) {
     let Some(isa) = Isa::detect() else { unreachable!("`applies` checked the instruction set") };
     let (n, tiles) = (s.n(), s.n() / TILE);
