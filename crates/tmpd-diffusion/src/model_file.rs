@@ -129,6 +129,16 @@ impl DiffusionModel {
         Self::from_bytes(SHIPPED_WEIGHTS, SHIPPED_CONFIG)
     }
 
+    /// The same model with its network on the fast convolutions (Winograd's F(4, 5) and the
+    /// direct SIMD kernels; see [`InferenceUnet::with_direct_kernels`]): its forward 1.3–1.6×
+    /// faster where the CPU has AVX2 or AVX-512, its sums in another order than the default GEMM
+    /// paths', so plans differ from the default's at the float level (the benchmark tables keep
+    /// the default, which regenerates them to the bit).
+    pub fn with_fast_kernels(mut self) -> Self {
+        self.net = self.net.with_direct_kernels();
+        self
+    }
+
     /// The normaliser.
     pub fn normalizer(&self) -> &Normalizer {
         &self.config.normalizer

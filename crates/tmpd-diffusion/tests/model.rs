@@ -4,7 +4,7 @@
 
 use candle_core::{DType, Device, Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
-use tmpd_diffusion::{DiffusionError, TemporalUnet, UnetConfig};
+use tmpd_diffusion::{Denoiser, DiffusionError, DiffusionModel, TemporalUnet, UnetConfig};
 
 #[test]
 fn shapes_and_parameter_count() {
@@ -76,4 +76,21 @@ fn an_unbuildable_network_config_is_an_error_not_a_panic() {
     assert!(UnetConfig::default().validate().is_ok());
     let odd = UnetConfig { kernel_size: 4, ..UnetConfig::default() };
     assert!(matches!(odd.validate(), Err(DiffusionError::InvalidConfig { field: "kernel_size", .. })));
+}
+
+/// The shipped model on the fast convolutions predicts the noise the default (GEMM) paths do, to
+/// rounding.
+#[test]
+fn the_fast_kernels_predict_the_same_noise() {
+    let gemm = DiffusionModel::shipped().unwrap();
+    let fast = DiffusionModel::shipped().unwrap().with_fast_kernels();
+    let b = 6;
+    let x =
+        Tensor::randn(0f32, 1.0, (b, 64, 2), &Device::Cpu).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    for t in [0, 9, 24] {
+        let (e1, e2) = (gemm.predict_noise(&x, b, t).unwrap(), fast.predict_noise(&x, b, t).unwrap());
+        let scale = e1.iter().fold(0f32, |m, v| m.max(v.abs()));
+        let diff = e1.iter().zip(&e2).fold(0f32, |m, (a, r)| m.max((a - r).abs()));
+        assert!(scale > 0.1 && diff <= 1e-4 * scale, "t = {t}: max diff {diff} at scale {scale}");
+    }
 }

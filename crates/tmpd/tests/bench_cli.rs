@@ -132,6 +132,11 @@ fn diffusion_planners_run_on_the_shipped_model() {
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["stats"]["samples"].as_u64().unwrap() % 8, 0, "{v}");
     fails_with(&tmpd(&[&args[..], &["--config", r#"{"sampler": {"sample": 8}}"#]].concat()), "sample");
+    // The fast convolutions plan the same query (their sums differ from the default's in the last
+    // bits only, so the plan is a valid one, not necessarily the same).
+    let fast: serde_json::Value = serde_json::from_str(&ok(&tmpd(&[&args[..], &["--fast-kernels"]].concat()))).unwrap();
+    assert_eq!(fast["path"].as_array().unwrap().len(), 64, "{fast}");
+    assert!(fast["stats"]["batches"].as_u64().unwrap() >= 1);
     // A corrupt model file: a clear error naming the file.
     let bad = d.join("bad.safetensors");
     std::fs::write(&bad, b"not a model").unwrap();

@@ -149,7 +149,8 @@ fn merge(out: &Path, dirs: &[PathBuf], model: Option<&Path>, no_figures: bool) -
     if !no_figures {
         let config: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("config.json"))?)?;
         let planners: Vec<PlannerKind> = serde_json::from_value(config["planners"].clone())?;
-        let model = if planners.iter().any(|k| k.uses_model()) { Some(crate::model::load(model)?) } else { None };
+        let model =
+            if planners.iter().any(|k| k.uses_model()) { Some(crate::model::load(model, false)?) } else { None };
         let spec = RunSpec {
             cfg: serde_json::from_value(config["lifelong"].clone())?,
             seed: config["seed"].as_u64().unwrap_or(0),
@@ -226,8 +227,11 @@ fn spec(
         Some(list) => PlannerKind::parse_list(list)?,
         None => default_planners.to_vec(),
     };
-    let model =
-        if planners.iter().any(|k| k.uses_model()) { Some(crate::model::load(c.model.as_deref())?) } else { None };
+    let model = if planners.iter().any(|k| k.uses_model()) {
+        Some(crate::model::load(c.model.as_deref(), false)?)
+    } else {
+        None
+    };
     if c.tether_length.is_some_and(|l| !(l > 0.0 && l.is_finite())) {
         bail!("--tether-length must be a positive number");
     }

@@ -26,12 +26,16 @@ pub struct Args {
     /// Diffusion model (`model.safetensors` with `model.json` beside it); default: the shipped one.
     #[arg(long)]
     model: Option<PathBuf>,
+    /// Run the network on the fast convolutions (Winograd + direct SIMD kernels): faster, its
+    /// results differ from the default's at the float level.
+    #[arg(long)]
+    fast_kernels: bool,
 }
 
 /// Runs `tmpd demo`.
 pub fn run(a: Args) -> Result<()> {
     let cfg = LifelongConfig::default();
-    let mut planner = TmpdPlanner::new(crate::model::load(a.model.as_deref())?);
+    let mut planner = TmpdPlanner::new(crate::model::load(a.model.as_deref(), a.fast_kernels)?);
     let (scene, anchor, goals) = lifelong::make_trial(&cfg, a.seed, 0)?;
     println!(
         "scene: {} random ({} obstacles), anchor ({:.3}, {:.3}), {} goals; planner: TMPD ({} samples)",

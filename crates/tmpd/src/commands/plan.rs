@@ -104,6 +104,10 @@ pub struct Args {
     /// default: the shipped model.
     #[arg(long)]
     model: Option<PathBuf>,
+    /// Run mpd's and tmpd's network on the fast convolutions (Winograd + direct SIMD kernels):
+    /// faster, its plans differ from the default's at the float level.
+    #[arg(long)]
+    fast_kernels: bool,
     #[command(flatten)]
     vetoes: super::VetoArgs,
     /// The planner's settings as a JSON object merged over its defaults, e.g.
@@ -174,8 +178,11 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => TetherState::new(space.clone(), a.start).context("the start")?,
     };
-    let model =
-        if a.planner.uses_model() { Some(crate::model::load(a.model.as_deref())? as Arc<dyn Prior>) } else { None };
+    let model = if a.planner.uses_model() {
+        Some(crate::model::load(a.model.as_deref(), a.fast_kernels)? as Arc<dyn Prior>)
+    } else {
+        None
+    };
     let mut planner = a.planner.build(model, &overrides(&a)?)?;
     // The output reports the capstan ratio at the planner's capstan veto, else at --mu.
     let settings = planner.settings();
