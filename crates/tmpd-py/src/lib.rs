@@ -287,28 +287,27 @@ impl PyTetherState {
     }
 }
 
-/// The shipped model, loaded once; models from files, once per path.
-fn model(file: Option<&str>) -> PyResult<Arc<DiffusionModel>> {
-    static SHIPPED: OnceLock<Arc<DiffusionModel>> = OnceLock::new();
-    static FILES: OnceLock<Mutex<HashMap<String, Arc<DiffusionModel>>>> = OnceLock::new();
-    let Some(file) = file else {
-        if let Some(m) = SHIPPED.get() {
-            return Ok(m.clone());
-        }
-        let m = Arc::new(DiffusionModel::shipped().map_err(|e| error(OTHER, chain(&e), json!({})))?);
-        return Ok(SHIPPED.get_or_init(|| m).clone());
-    };
-    let files = FILES.get_or_init(Default::default);
-    if let Some(m) = files.lock().ok().and_then(|f| f.get(file).cloned()) {
+/// The shipped model, loaded once; models from files, once per path; each on the default
+/// convolutions or, with `fast`, the fast ones (`DiffusionModel::with_fast_kernels`).
+fn model(file: Option<&str>, fast: bool) -> PyResult<Arc<DiffusionModel>> {
+    type Cache = Mutex<HashMap<(Option<String>, bool), Arc<DiffusionModel>>>;
+    static MODELS: OnceLock<Cache> = OnceLock::new();
+    let key = (file.map(str::to_string), fast);
+    let models = MODELS.get_or_init(Default::default);
+    if let Some(m) = models.lock().ok().and_then(|f| f.get(&key).cloned()) {
         return Ok(m);
     }
-    let (weights, text) = tmpd_io::read_model_files(Path::new(file)).map_err(|e| invalid(chain(&e)))?;
-    let m = Arc::new(
-        DiffusionModel::from_bytes(&weights, &text)
-            .map_err(|e| invalid(format!("invalid model {file}: {}", chain(&e))))?,
-    );
-    if let Ok(mut f) = files.lock() {
-        f.insert(file.to_string(), m.clone());
+    let m = match file {
+        None => DiffusionModel::shipped().map_err(|e| error(OTHER, chain(&e), json!({})))?,
+        Some(file) => {
+            let (weights, text) = tmpd_io::read_model_files(Path::new(file)).map_err(|e| invalid(chain(&e)))?;
+            DiffusionModel::from_bytes(&weights, &text)
+                .map_err(|e| invalid(format!("invalid model {file}: {}", chain(&e))))?
+        }
+    };
+    let m = Arc::new(if fast { m.with_fast_kernels() } else { m });
+    if let Ok(mut f) = models.lock() {
+        f.insert(key, m.clone());
     }
     Ok(m)
 }
@@ -328,13 +327,14 @@ struct PyPlanner {
 #[pymethods]
 impl PyPlanner {
     /// `name` as on the command line, `config` a JSON object merged over its defaults, `model` a
-    /// `model.safetensors` file (MPD, TMPD; default: the shipped model).
+    /// `model.safetensors` file (MPD, TMPD; default: the shipped model), `fast_kernels` its
+    /// network on the fast convolutions (`tmpd plan --fast-kernels`).
     #[new]
-    #[pyo3(signature = (name, config, model_file=None))]
-    fn new(name: &str, config: &str, model_file: Option<&str>) -> PyResult<Self> {
+    #[pyo3(signature = (name, config, model_file=None, fast_kernels=false))]
+    fn new(name: &str, config: &str, model_file: Option<&str>, fast_kernels: bool) -> PyResult<Self> {
         let kind = PlannerKind::from_str(name).map_err(|e| invalid(chain(&e)))?;
         let overrides: Value = serde_json::from_str(config).map_err(|e| invalid(format!("config is not JSON: {e}")))?;
-        let prior = if kind.uses_model() { Some(model(model_file)? as Arc<dyn Prior>) } else { None };
+        let prior = if kind.uses_model() { Some(model(model_file, fast_kernels)? as Arc<dyn Prior>) } else { None };
         let planner = kind.build(prior, &overrides).map_err(|e| invalid(chain(&e)))?;
         let settings = planner.settings();
         let tether_length = kind.tether_setting(&settings, "tether_length").and_then(Value::as_f64);

@@ -163,6 +163,9 @@ def test_every_planner_of_the_registry_plans_on_the_shipped_model():
         assert p.settings and p.name == name
     r = tmpd.plan(scene, start, goal, planner="tmpd", candidates="diffusion+topo-vg", backend={"tether_length": 4.0})
     assert r.stats["topo_vg_candidates"] >= 1 and r.within_tether_length is True
+    # The network on the fast convolutions plans too (a valid path, not necessarily the same).
+    r = tmpd.plan(scene, start, goal, planner="mpd", fast_kernels=True)
+    assert np.allclose(r.path[0], start) and np.allclose(r.path[-1], goal)
 
 
 def test_the_same_seed_gives_the_same_path():

@@ -339,17 +339,25 @@ class Planner:
     ``config`` sets any of the planner's settings by name (``tmpd plan --config``; e.g.
     ``sampler={"samples": 100}`` for TMPD, ``tether_length=2.0`` for Topo-VG). ``model``: a
     ``model.safetensors`` from ``tmpd train`` for MPD and TMPD (default: the shipped model).
+    ``fast_kernels``: their network on the fast convolutions (Winograd + direct SIMD kernels,
+    ``tmpd plan --fast-kernels``): faster, with results that differ at the float level.
     """
 
     __slots__ = ("_p",)
 
-    def __init__(self, name: str = "tmpd", model: Optional[Union[str, os.PathLike]] = None, **config: Any):
+    def __init__(
+        self,
+        name: str = "tmpd",
+        model: Optional[Union[str, os.PathLike]] = None,
+        fast_kernels: bool = False,
+        **config: Any,
+    ):
         try:
             cfg = _config_json(config)
         except (TypeError, ValueError) as e:
             raise InvalidInput(f"planner settings: {e}") from None
         m = None if model is None else os.fspath(model)
-        self._p = _native(_tmpd.Planner, name, cfg, m)
+        self._p = _native(_tmpd.Planner, name, cfg, m, bool(fast_kernels))
 
     @property
     def name(self) -> str:
@@ -398,6 +406,7 @@ def plan(
     seed: int = 0,
     timeout: float = 30.0,
     model: Optional[Union[str, os.PathLike]] = None,
+    fast_kernels: bool = False,
     **config: Any,
 ) -> PlanResult:
     """One planning query with any planner of the registry (:func:`planners`), as ``tmpd plan``.
@@ -407,7 +416,9 @@ def plan(
     are under ``backend``), ``candidates="diffusion+topo-vg"`` (tmpd). Raises :class:`InvalidInput` for bad input and :class:`PlanningFailed` when no path
     comes back. For many queries, build one :class:`Planner` and call its ``plan``.
     """
-    return Planner(planner, model=model, **config).plan(scene, start, goal, tether, robot_radius, seed, timeout)
+    return Planner(planner, model=model, fast_kernels=fast_kernels, **config).plan(
+        scene, start, goal, tether, robot_radius, seed, timeout
+    )
 
 
 def sample_trial(scene: Scene, seed: int = 0, waypoints: int = 5) -> Tuple[np.ndarray, np.ndarray]:
