@@ -126,6 +126,10 @@ impl RunSpec {
         if let Some(shard) = self.shard {
             v["shard"] = json!(shard);
         }
+        // Only where set: a default run's config (and so its resume) is as before.
+        if self.model.as_ref().is_some_and(|m| m.fast_kernels()) {
+            v["fast_kernels"] = json!(true);
+        }
         v
     }
 }

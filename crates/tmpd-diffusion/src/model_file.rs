@@ -107,6 +107,8 @@ pub struct DiffusionModel {
     pub schedule: NoiseSchedule,
     /// The network, its weights laid out for sampling (see [`InferenceUnet`]).
     net: InferenceUnet,
+    /// Whether the network runs on the fast convolutions ([`Self::with_fast_kernels`]).
+    fast_kernels: bool,
 }
 
 impl DiffusionModel {
@@ -120,7 +122,7 @@ impl DiffusionModel {
         let net = TemporalUnet::new(&config.unet, vb).map_err(|e| weights.error(e))?;
         let net = InferenceUnet::new(&net)?;
         let schedule = NoiseSchedule::exponential(&config.schedule);
-        Ok(Self { config, schedule, net })
+        Ok(Self { config, schedule, net, fast_kernels: false })
     }
 
     /// The shipped model (`models/dense2d.*`: trained by `tmpd train` on the `dense2d` expert data),
@@ -136,7 +138,13 @@ impl DiffusionModel {
     /// the default, which regenerates them to the bit).
     pub fn with_fast_kernels(mut self) -> Self {
         self.net = self.net.with_direct_kernels();
+        self.fast_kernels = true;
         self
+    }
+
+    /// Whether the network runs on the fast convolutions ([`Self::with_fast_kernels`]).
+    pub fn fast_kernels(&self) -> bool {
+        self.fast_kernels
     }
 
     /// The normaliser.

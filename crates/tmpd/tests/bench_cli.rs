@@ -456,6 +456,14 @@ fn the_paper_protocol_rows_draw_one_paper_batch_and_every_step_records_what_it_d
     assert_eq!(sampling["retried"], 0.0);
     assert_eq!(sampling["trials_without_retry"], 1.0);
     assert!(read("table.md").contains("MPD (paper protocol)"));
+    assert!(results["config"].get("fast_kernels").is_none(), "the default records no kernels");
+    // `--fast-kernels` is recorded in the run's config, and a default run cannot resume it.
+    let fast = d.join("fast");
+    ok(&tmpd(&[&args[..], &["--config", few, "--out", &s(&fast), "--fast-kernels"]].concat()));
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(fast.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["fast_kernels"], true);
+    assert!(!tmpd(&[&args[..], &["--config", few, "--out", &s(&fast)]].concat()).status.success());
     // Bad settings fail before any trial, naming the planner.
     let bad = |config: &str, needle: &str| {
         fails_with(&tmpd(&[&args[..], &["--config", config, "--out", &s(&d.join("bad"))]].concat()), needle);

@@ -75,6 +75,11 @@ struct Common {
     /// Diffusion model (`model.safetensors` with `model.json` beside it); default: the shipped one.
     #[arg(long)]
     model: Option<PathBuf>,
+    /// Run the diffusion planners' network on the fast convolutions (Winograd + direct SIMD
+    /// kernels; recorded in config.json as `fast_kernels`): faster, results that differ from the
+    /// default's at the float level.
+    #[arg(long)]
+    fast_kernels: bool,
     /// Trials run at once (default: classical planners on all cores, diffusion planners one at a
     /// time, each using all cores).
     #[arg(long)]
@@ -228,7 +233,7 @@ fn spec(
         None => default_planners.to_vec(),
     };
     let model = if planners.iter().any(|k| k.uses_model()) {
-        Some(crate::model::load(c.model.as_deref(), false)?)
+        Some(crate::model::load(c.model.as_deref(), c.fast_kernels)?)
     } else {
         None
     };
