@@ -36,10 +36,55 @@ pub struct TetherState {
     /// Per centre, the robot's angle about it in turns ([`angle_turns`]): the next segment's
     /// winding starts from it, so an extension takes one `atan2` per centre, not two.
     end_turns: Vec<f64>,
-    /// The persistent drawing after each vertex of the funnel's fixed path (`drawn[i]`: after
-    /// `fixed()[..=i]`), made when first read: the fixed path changes only at its end, so a
-    /// search's tethers that extend one another draw their common prefix once.
-    drawn: Vec<OnceLock<Drawn>>,
+    /// The persistent drawing after each vertex of the funnel's fixed path, made when first read:
+    /// the fixed path changes only at its end, so a search's tethers that extend one another draw
+    /// their common prefix once, and copies share it ([`Drawings`]).
+    drawn: Drawings,
+}
+
+/// The drawings after each prefix of a fixed path, as a persistent stack: a node per vertex, the
+/// tip the whole path's. Copies of a tether share the nodes (a copy is one pointer, not a drawing
+/// per vertex), and a node stays in a tether only while its prefix does (a crossing that pops the
+/// fixed path drops the nodes past it), so every tether that holds a node has its prefix.
+#[derive(Clone, Debug)]
+struct Drawings(Arc<DrawnNode>);
+
+#[derive(Debug)]
+struct DrawnNode {
+    /// The drawing after `fixed()[..=depth]`, made when first read.
+    cell: OnceLock<Drawn>,
+    depth: usize,
+    parent: Option<Arc<DrawnNode>>,
+}
+
+impl Drop for DrawnNode {
+    /// One node at a time: a long chain dropped at once must not recurse once per vertex.
+    fn drop(&mut self) {
+        let mut next = self.parent.take();
+        while let Some(node) = next {
+            next = Arc::try_unwrap(node).ok().and_then(|mut n| n.parent.take());
+        }
+    }
+}
+
+impl Drawings {
+    /// The anchor's node.
+    fn new() -> Self {
+        Self(Arc::new(DrawnNode { cell: OnceLock::new(), depth: 0, parent: None }))
+    }
+
+    /// Nodes for a fixed path of `len ≥ 1` vertices after a crossing that popped or pushed it:
+    /// the popped ones dropped, the pushed ones new.
+    fn resize(&mut self, len: usize) {
+        while self.0.depth + 1 > len {
+            let Some(parent) = self.0.parent.clone() else { break };
+            self.0 = parent;
+        }
+        while self.0.depth + 1 < len {
+            let parent = self.0.clone();
+            self.0 = Arc::new(DrawnNode { cell: OnceLock::new(), depth: parent.depth + 1, parent: Some(parent) });
+        }
+    }
 }
 
 impl TetherState {
@@ -56,7 +101,7 @@ impl TetherState {
             funnel: Funnel::new(anchor),
             winding,
             end_turns,
-            drawn: vec![OnceLock::new()],
+            drawn: Drawings::new(),
         })
     }
 
@@ -88,7 +133,7 @@ impl TetherState {
             self.cross(from, to, edge);
             // Each crossing only pops or only pushes the fixed path, so its drawings up to the
             // common prefix stay valid.
-            self.drawn.resize_with(self.funnel.fixed().len(), OnceLock::new);
+            self.drawn.resize(self.funnel.fixed().len());
         }
         // `winding_vector(seg)`, with the start's angles kept from the last extension (none
         // kept: a [`SearchTether`], which tracks no winding).
@@ -247,16 +292,23 @@ impl TetherState {
     fn drawn_fixed(&self) -> &Drawn {
         let space = &*self.space;
         let fixed = self.funnel.fixed();
-        // Entries are filled in order, so the drawn ones are a prefix.
-        let first = self.drawn.partition_point(|d| d.get().is_some());
-        for i in first..self.drawn.len() {
-            let d = match i {
-                0 => space.draw_start(self.anchor()),
-                _ => space.draw_on(self.drawn[i - 1].get().expect("filled in order"), &fixed[i..=i]),
-            };
-            let _ = self.drawn[i].set(d);
+        // Nodes are drawn root first, so the ones not drawn yet are the tip and its nearest
+        // ancestors.
+        let mut pending = Vec::new();
+        let mut node: &DrawnNode = &self.drawn.0;
+        while node.cell.get().is_none() {
+            pending.push(node);
+            let Some(parent) = &node.parent else { break };
+            node = parent;
         }
-        self.drawn[self.drawn.len() - 1].get().expect("just filled")
+        for n in pending.into_iter().rev() {
+            let d = match &n.parent {
+                None => space.draw_start(self.anchor()),
+                Some(p) => space.draw_on(p.cell.get().expect("drawn root first"), &fixed[n.depth..=n.depth]),
+            };
+            let _ = n.cell.set(d);
+        }
+        self.drawn.0.cell.get().expect("just drawn")
     }
 
     /// Per obstacle, the angle a drawn tether (`pts`, the obstacle each bends on) turns on it.
