@@ -23,7 +23,7 @@ fn main() -> candle_core::Result<()> {
     let net = TemporalUnet::new(&UnetConfig::default(), VarBuilder::from_varmap(&map, DType::F32, &dev))?;
     tmpd_diffusion::train::init_weights(&map, 0)?;
     let fast = InferenceUnet::new(&net)?;
-    let direct = InferenceUnet::new(&net)?.with_direct_kernels();
+    let direct = InferenceUnet::new(&net)?.with_fast_kernels();
     for b in [50usize, 70] {
         let x = Tensor::randn(0f32, 1.0, (b, 64, 2), &dev)?;
         let xs = x.flatten_all()?.to_vec1::<f32>()?;

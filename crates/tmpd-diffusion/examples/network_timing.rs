@@ -3,7 +3,7 @@
 //! - forward at B = 50 and 70 through [`InferenceUnet`], the network as `DiffusionModel` runs it
 //!   for sampling (no autograd, like `torch.no_grad()`; the GEMM paths); the same with the fast
 //!   kernels, Winograd's F(4, 5) and the direct ones (`direct_forward_*`,
-//!   [`InferenceUnet::with_direct_kernels`]); and, for comparison,
+//!   [`InferenceUnet::with_fast_kernels`]); and, for comparison,
 //!   through candle's graph (`TemporalUnet::forward` on the weights as plain tensors);
 //! - the training step at B = 128: `Trainer::train_step` (noising with inpainting, forward, loss,
 //!   backward, gradient-norm clip, Adam, EMA update);
@@ -93,15 +93,15 @@ fn main() -> Result<()> {
         &dev,
     )?;
     let net = TemporalUnet::new(&cfg, vb)?;
-    let fast = InferenceUnet::new(&net)?;
-    let direct = InferenceUnet::new(&net)?.with_direct_kernels();
+    let sampler = InferenceUnet::new(&net)?;
+    let fast = InferenceUnet::new(&net)?.with_fast_kernels();
     let (mut forward_ms, mut direct_forward_ms, mut candle_forward_ms) = (Vec::new(), Vec::new(), Vec::new());
     for b in [50usize, 70] {
         let x = Tensor::randn(0f32, 1.0, (b, h, 2), &dev)?;
         let xs = x.flatten_all()?.to_vec1::<f32>()?;
         let t = Tensor::from_vec(vec![5u32; b], b, &dev)?;
-        forward_ms.push(median_ms(3, forward_runs, || fast.forward(&xs, b, 5).map(|_| ()))?);
-        direct_forward_ms.push(median_ms(3, forward_runs, || direct.forward(&xs, b, 5).map(|_| ()))?);
+        forward_ms.push(median_ms(3, forward_runs, || sampler.forward(&xs, b, 5).map(|_| ()))?);
+        direct_forward_ms.push(median_ms(3, forward_runs, || fast.forward(&xs, b, 5).map(|_| ()))?);
         candle_forward_ms.push(median_ms(3, forward_runs, || net.forward(&x, &t).map(|_| ()))?);
     }
 
@@ -128,12 +128,11 @@ fn main() -> Result<()> {
         let x: Vec<f32> = Tensor::randn(0f32, 1.0, (70, h, 2), &dev)?.flatten_all()?.to_vec1()?;
         let (mut fwd, mut train) = ([Vec::new(), Vec::new()], [Vec::new(), Vec::new()]);
         for run in 0..forward_runs.max(train_runs) + 2 {
-            for (i, (path, net)) in
-                [(default_path, &direct), (path, if name == "gemm" { &fast } else { &direct })].into_iter().enumerate()
-            {
+            // The network on the fast kernels: a forced path decides which run.
+            for (i, path) in [default_path, path].into_iter().enumerate() {
                 set_conv_path(path);
                 let t0 = Instant::now();
-                net.forward(&x, 70, 5)?;
+                fast.forward(&x, 70, 5)?;
                 fwd[i].push(t0.elapsed().as_secs_f64() * 1e3);
                 if run < train_runs + 2 {
                     let t0 = Instant::now();

@@ -107,8 +107,6 @@ pub struct DiffusionModel {
     pub schedule: NoiseSchedule,
     /// The network, its weights laid out for sampling (see [`InferenceUnet`]).
     net: InferenceUnet,
-    /// Whether the network runs on the fast convolutions ([`Self::with_fast_kernels`]).
-    fast_kernels: bool,
 }
 
 impl DiffusionModel {
@@ -122,7 +120,7 @@ impl DiffusionModel {
         let net = TemporalUnet::new(&config.unet, vb).map_err(|e| weights.error(e))?;
         let net = InferenceUnet::new(&net)?;
         let schedule = NoiseSchedule::exponential(&config.schedule);
-        Ok(Self { config, schedule, net, fast_kernels: false })
+        Ok(Self { config, schedule, net })
     }
 
     /// The shipped model (`models/dense2d.*`: trained by `tmpd train` on the `dense2d` expert data),
@@ -132,19 +130,18 @@ impl DiffusionModel {
     }
 
     /// The same model with its network on the fast convolutions (Winograd's F(4, 5) and the
-    /// direct SIMD kernels; see [`InferenceUnet::with_direct_kernels`]): its forward 1.3–1.6×
+    /// direct SIMD kernels; see [`InferenceUnet::with_fast_kernels`]): its forward 1.3–1.6×
     /// faster where the CPU has AVX2 or AVX-512, its sums in another order than the default GEMM
     /// paths', so plans differ from the default's at the float level (the benchmark tables keep
     /// the default, which regenerates them to the bit).
     pub fn with_fast_kernels(mut self) -> Self {
-        self.net = self.net.with_direct_kernels();
-        self.fast_kernels = true;
+        self.net = self.net.with_fast_kernels();
         self
     }
 
     /// Whether the network runs on the fast convolutions ([`Self::with_fast_kernels`]).
     pub fn fast_kernels(&self) -> bool {
-        self.fast_kernels
+        self.net.fast_kernels()
     }
 
     /// The normaliser.

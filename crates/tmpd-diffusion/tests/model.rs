@@ -50,7 +50,7 @@ fn the_inference_network_equals_the_candle_network() {
     }
     // The sampler's GEMM paths and the fast kernels (Winograd and direct).
     let gemm = tmpd_diffusion::model::InferenceUnet::new(&net).unwrap();
-    let direct = tmpd_diffusion::model::InferenceUnet::new(&net).unwrap().with_direct_kernels();
+    let direct = tmpd_diffusion::model::InferenceUnet::new(&net).unwrap().with_fast_kernels();
     for fast in [&gemm, &direct] {
         // Different batch sizes in turn: the reused buffers must not leak between calls.
         for (b, t) in [(5usize, 0u32), (1, 24), (7, 13), (5, 3)] {

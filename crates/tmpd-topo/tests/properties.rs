@@ -24,7 +24,6 @@ fn cfg(cases: u32) -> ProptestConfig {
     }
 }
 
-/// Interior vertices where the polyline turns: `(prev, bend, next)`.
 /// Two readings equal to the bit: length, wrap and last free piece.
 fn same_reading(a: TautReading, b: TautReading) -> Result<(), TestCaseError> {
     prop_assert_eq!((a.length.to_bits(), a.wrap.to_bits()), (b.length.to_bits(), b.wrap.to_bits()));
@@ -32,6 +31,7 @@ fn same_reading(a: TautReading, b: TautReading) -> Result<(), TestCaseError> {
     Ok(())
 }
 
+/// Interior vertices where the polyline turns: `(prev, bend, next)`.
 fn bends(p: &[Vec2]) -> impl Iterator<Item = (Vec2, Vec2, Vec2)> + '_ {
     p.windows(3)
         .filter(|w| (w[1] - w[0]).cross(w[2] - w[1]).abs() > 1e-12 * (w[1] - w[0]).norm() * (w[2] - w[1]).norm())

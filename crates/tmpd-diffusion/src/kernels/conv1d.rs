@@ -128,32 +128,32 @@ impl Dims {
     /// The padding of a stride-1 "same" convolution (output length = input length), which runs
     /// without im2col (see [`shifted`]).
     fn same_padding(&self, g: &ConvGeom) -> Option<usize> {
-        let same = g.stride == 1 && g.in_dilation == 1 && self.k == 2 * g.padding + 1 && self.l >= self.k;
         // Measured (examples/conv_paths.rs): the shifted GEMMs win on long, narrow layers; on
         // short ones the boundary corrections outweigh the saved im2col.
         let wins = match super::conv_path() {
-            ConvPath::Auto
-            | ConvPath::Gemm
-            | ConvPath::Direct
-            | ConvPath::DirectAvx2
-            | ConvPath::Winograd
-            | ConvPath::WinogradAvx2 => self.l >= 32,
             ConvPath::Im2col => false,
             ConvPath::Shifted => true,
+            _ => self.l >= 32,
         };
-        (same && wins).then_some(g.padding)
+        (self.is_same(g) && self.l >= self.k && wins).then_some(g.padding)
     }
 
     /// The padding of a stride-1 "same" convolution that the direct kernels take.
     fn direct_padding(&self, g: &ConvGeom) -> Option<usize> {
-        let same = g.stride == 1 && g.in_dilation == 1 && self.k == 2 * g.padding + 1;
-        (same && super::conv_path().direct() && conv1d_direct::applies(self, g.padding)).then_some(g.padding)
+        let take = self.is_same(g) && super::conv_path().direct() && conv1d_direct::applies(self, g.padding);
+        take.then_some(g.padding)
     }
 
     /// The padding of a stride-1 "same" convolution that Winograd's F(4, 5) takes.
     fn winograd_padding(&self, g: &ConvGeom) -> Option<usize> {
-        let same = g.stride == 1 && g.in_dilation == 1 && self.k == 2 * g.padding + 1;
-        (same && super::conv_path().winograd() && conv1d_winograd::applies(self, g.padding)).then_some(g.padding)
+        let take = self.is_same(g) && super::conv_path().winograd() && conv1d_winograd::applies(self, g.padding);
+        take.then_some(g.padding)
+    }
+
+    /// Whether `g` makes a stride-1 "same" convolution of this kernel (output length = input
+    /// length).
+    fn is_same(&self, g: &ConvGeom) -> bool {
+        g.stride == 1 && g.in_dilation == 1 && self.k == 2 * g.padding + 1
     }
 }
 
@@ -407,49 +407,49 @@ impl CustomOp3 for Conv1dBackward {
         if let Some(p) = d.winograd_padding(&self.0) {
             conv1d_winograd::backward_weight(x, gm, dw, d, p);
             conv1d_winograd::backward_input(w, gm, dx, d, p);
-            let len = out.len();
-            return Ok((CpuStorage::F32(out), Shape::from(len)));
-        }
-        if let Some(p) = d.direct_padding(&self.0) {
+        } else if let Some(p) = d.direct_padding(&self.0) {
             conv1d_direct::backward_weight(x, gm, dw, d, p);
             conv1d_direct::backward_input(w, gm, dx, d, p);
-            let len = out.len();
-            return Ok((CpuStorage::F32(out), Shape::from(len)));
-        }
-        if let Some(p) = d.same_padding(&self.0) {
+        } else if let Some(p) = d.same_padding(&self.0) {
             shifted::backward(x, w, gm, dx, dw, d, p);
-            let len = out.len();
-            return Ok((CpuStorage::F32(out), Shape::from(len)));
+        } else {
+            im2col_backward(x, w, gm, dx, dw, d, &self.0);
         }
-        // dW[Cout, Cin·K] = gm[Cout, N] · colsᵀ
-        with_im2col(x, d, &self.0, |cols| {
-            let sum = sum_over_chunks(n, nw, |k0, k1, part| {
-                let (g, c) = (Mat::new(gm, k0, n, 1), Mat::new(cols, k0, 1, n));
-                gemm_serial(d.cout, ck, k1 - k0, part, (0, ck, 1), Acc::Set, g, c);
-            });
-            dw.copy_from_slice(&sum);
-        });
-        // dcols[Cin·K, N] = Wᵀ · gm
-        with_cols(|dcols| {
-            dcols.resize(ck * n, 0.0);
-            gemm_into(ck, n, d.cout, dcols, (0, n, 1), Acc::Set, Mat::new(w, 0, 1, ck), Mat::new(gm, 0, n, 1));
-            // col2im, one input channel per task.
-            let taps: Vec<_> = (0..d.k).map(|kk| self.0.taps(kk, d.l, d.lout)).collect();
-            dx.par_chunks_mut(d.b * d.l).with_min_len(min_len(d.cin)).enumerate().for_each(|(ci, dxc)| {
-                for b in 0..d.b {
-                    let row = &mut dxc[b * d.l..][..d.l];
-                    for (kk, &(first, lo_step, i0, in_step, count)) in taps.iter().enumerate() {
-                        let src = &dcols[(ci * d.k + kk) * n + b * d.lout..][..d.lout];
-                        for (v, &s) in
-                            row[i0..].iter_mut().step_by(in_step).zip(src[first..].iter().step_by(lo_step)).take(count)
-                        {
-                            *v += s;
-                        }
-                    }
-                }
-            });
-        });
         let len = out.len();
         Ok((CpuStorage::F32(out), Shape::from(len)))
     }
+}
+
+/// `dw [Cout, Cin·K]` and `dx [Cin, B, L]` of a convolution by im2col: `dW = gm · colsᵀ`, then
+/// `dcols = Wᵀ · gm` summed back into the input positions (col2im).
+fn im2col_backward(x: &[f32], w: &[f32], gm: &[f32], dx: &mut [f32], dw: &mut [f32], d: Dims, g: &ConvGeom) {
+    let (n, ck, nw) = (d.n(), d.cin * d.k, d.cout * d.cin * d.k);
+    // dW[Cout, Cin·K] = gm[Cout, N] · colsᵀ
+    with_im2col(x, d, g, |cols| {
+        let sum = sum_over_chunks(n, nw, |k0, k1, part| {
+            let (g, c) = (Mat::new(gm, k0, n, 1), Mat::new(cols, k0, 1, n));
+            gemm_serial(d.cout, ck, k1 - k0, part, (0, ck, 1), Acc::Set, g, c);
+        });
+        dw.copy_from_slice(&sum);
+    });
+    // dcols[Cin·K, N] = Wᵀ · gm
+    with_cols(|dcols| {
+        dcols.resize(ck * n, 0.0);
+        gemm_into(ck, n, d.cout, dcols, (0, n, 1), Acc::Set, Mat::new(w, 0, 1, ck), Mat::new(gm, 0, n, 1));
+        // col2im, one input channel per task.
+        let taps: Vec<_> = (0..d.k).map(|kk| g.taps(kk, d.l, d.lout)).collect();
+        dx.par_chunks_mut(d.b * d.l).with_min_len(min_len(d.cin)).enumerate().for_each(|(ci, dxc)| {
+            for b in 0..d.b {
+                let row = &mut dxc[b * d.l..][..d.l];
+                for (kk, &(first, lo_step, i0, in_step, count)) in taps.iter().enumerate() {
+                    let src = &dcols[(ci * d.k + kk) * n + b * d.lout..][..d.lout];
+                    for (v, &s) in
+                        row[i0..].iter_mut().step_by(in_step).zip(src[first..].iter().step_by(lo_step)).take(count)
+                    {
+                        *v += s;
+                    }
+                }
+            }
+        });
+    });
 }

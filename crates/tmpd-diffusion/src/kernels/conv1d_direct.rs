@@ -45,7 +45,7 @@ pub(super) fn applies(d: &Dims, p: usize) -> bool {
 
 /// Runs `f` on `x [C, B, L]` copied to `[C, B, p + L + p]`, zeros at both ends of every sample,
 /// in this thread's reusable buffer.
-pub(super) fn with_padded<R>(x: &[f32], c: usize, s: Shape, f: impl FnOnce(&[f32]) -> R) -> R {
+fn with_padded<R>(x: &[f32], c: usize, s: Shape, f: impl FnOnce(&[f32]) -> R) -> R {
     let (l, p) = (s.l, s.p);
     assert_eq!(x.len(), c * s.n(), "direct conv: input of {} values, not {c} × {} × {l}", x.len(), s.b);
     super::with_scratch(&PADDED, |out| {
@@ -102,7 +102,7 @@ impl Shape {
     }
 
     /// Length of one channel's padded rows.
-    pub(super) fn row_len(&self) -> usize {
+    fn row_len(&self) -> usize {
         self.b * (self.l + 2 * self.p)
     }
 }

@@ -161,7 +161,7 @@ fn panel_tiles(ins: usize) -> usize {
 }
 
 /// How the transformed input `V` of `ins` channels is laid out.
-#[derive(Clone, Copy, PartialEq)]
+#[derive(Clone, Copy)]
 enum Layout {
     /// By groups of [`GROUP`] tiles, `[group][i][tile][8]`: a register tile of the products
     /// reads one contiguous block.

@@ -81,7 +81,7 @@ pub(crate) fn conv_path() -> ConvPath {
 /// Runs `f` with this thread's convolutions on the GEMM paths where they would take the fast
 /// kernels (Winograd's or the direct ones, by default or forced); a GEMM path forced by
 /// [`force_conv_path`] stays.
-pub(crate) fn without_direct<R>(f: impl FnOnce() -> R) -> R {
+pub(crate) fn without_fast_kernels<R>(f: impl FnOnce() -> R) -> R {
     /// Puts the thread's path back, also when `f` panics.
     struct Restore(ConvPath);
     impl Drop for Restore {

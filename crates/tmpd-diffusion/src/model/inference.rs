@@ -10,7 +10,8 @@
 
 use super::{Conv1dBlock, ResidualTemporalBlock, TemporalUnet, UnetConfig, sinusoidal_embedding};
 use crate::kernels::{
-    ConvDims, ConvGeom, Epilogue, NormDims, PackedKernel, conv1d_into, group_norm_mish_into, mish_f32, without_direct,
+    ConvDims, ConvGeom, Epilogue, NormDims, PackedKernel, conv1d_into, group_norm_mish_into, mish_f32,
+    without_fast_kernels,
 };
 use candle_core::{Result, Tensor};
 use rayon::prelude::*;
@@ -175,8 +176,8 @@ pub struct InferenceUnet {
     final_block: Block,
     final_conv: Conv,
     scratch: Mutex<Vec<Scratch>>,
-    /// Whether the stride-1 convolutions take the fast kernels (see [`Self::with_direct_kernels`]).
-    direct: bool,
+    /// Whether the stride-1 convolutions take the fast kernels (see [`Self::with_fast_kernels`]).
+    fast: bool,
 }
 
 impl InferenceUnet {
@@ -208,7 +209,7 @@ impl InferenceUnet {
             final_block: Block::new(&net.final_block)?,
             final_conv: Conv::new(&net.final_conv)?,
             scratch: Mutex::new(Vec::new()),
-            direct: false,
+            fast: false,
         })
     }
 
@@ -217,9 +218,14 @@ impl InferenceUnet {
     /// their sums run in another order than the GEMM paths', which changes which samples win a
     /// plan's selection. The sampler keeps the GEMM paths, so that the benchmark records in
     /// `docs/results` regenerate to the bit; training takes the fast kernels (`kernels::conv1d`).
-    pub fn with_direct_kernels(mut self) -> Self {
-        self.direct = true;
+    pub fn with_fast_kernels(mut self) -> Self {
+        self.fast = true;
         self
+    }
+
+    /// Whether the stride-1 convolutions take the fast kernels ([`Self::with_fast_kernels`]).
+    pub fn fast_kernels(&self) -> bool {
+        self.fast
     }
 
     /// ε̂ for `x` (`[batch, H, d]`, row-major) at diffusion step `t`, as `[batch, H, d]`.
@@ -252,12 +258,12 @@ impl InferenceUnet {
     }
 
     /// [`Self::forward_part`] on the GEMM paths or the fast kernels (see
-    /// [`Self::with_direct_kernels`]).
+    /// [`Self::with_fast_kernels`]).
     fn forward_part_on_kernels(&self, x: &[f32], batch: usize, temb: &[f32]) -> Result<Vec<f32>> {
-        if self.direct {
+        if self.fast {
             self.forward_part(x, batch, temb)
         } else {
-            without_direct(|| self.forward_part(x, batch, temb))
+            without_fast_kernels(|| self.forward_part(x, batch, temb))
         }
     }
 
