@@ -132,12 +132,29 @@ pub(crate) struct TetherLimits {
     limit: Option<f64>,
     capstan: Option<CapstanVeto>,
     bounded: bool,
+    /// A wrap below which the capstan veto surely passes (`ln K / μ` less a margin far above the
+    /// rounding of `e^{μθ}`): bounds are checked at most states, and most are far below it, so
+    /// they skip the exponential.
+    sure_wrap: f64,
 }
 
 impl TetherLimits {
     /// The limits of a search whose tethers are drawn on `space`.
     pub fn new(limit: Option<f64>, capstan: Option<CapstanVeto>, space: &FreeSpace) -> Self {
-        Self { limit, capstan, bounded: bounds_hold(space) }
+        let sure_wrap = capstan.map_or(f64::INFINITY, |c| {
+            let ln_k = c.max_ratio.ln();
+            if ln_k > 1e-6 { ln_k / c.mu * (1.0 - 1e-6) } else { f64::NEG_INFINITY }
+        });
+        Self { limit, capstan, bounded: bounds_hold(space), sure_wrap }
+    }
+
+    /// Whether bounds `(length, wrap)` keep within the limits.
+    fn bounds_within(self, (length, wrap): (f64, f64)) -> bool {
+        if wrap < self.sure_wrap {
+            within_tether_length(self.limit, length)
+        } else {
+            within_limits(self.limit, self.capstan, (length, wrap))
+        }
     }
 
     /// Whether a tether read as `r` keeps within the limits.
@@ -154,7 +171,7 @@ impl TetherLimits {
         audit: &audit::Audit,
         mut read: impl FnMut() -> Result<TautReading, PlanError>,
     ) -> Result<bool, PlanError> {
-        if self.bounded && within_limits(self.limit, self.capstan, bound.get()) {
+        if self.bounded && self.bounds_within(bound.get()) {
             #[cfg(test)]
             audit.spared(read()?, *bound);
             return Ok(true);

@@ -40,6 +40,20 @@ pub(crate) fn orient(a: Vec2, b: Vec2, c: Vec2) -> f64 {
     orient2d(Coord { x: a.x, y: a.y }, Coord { x: b.x, y: b.y }, Coord { x: c.x, y: c.y })
 }
 
+/// A triangle and what the crossing walk reads of it, together: a walk step then reads one
+/// record (two to a cache line) instead of one in each of three arrays.
+#[derive(Clone, Copy, Debug)]
+struct Cell {
+    /// Vertices, counter-clockwise.
+    verts: [u32; 3],
+    /// Neighbour across edge `i` (from vertex `i` to vertex `i+1`), or `NONE` on the hull.
+    nbrs: [u32; 3],
+    /// `NONE` for free triangles, else the obstacle index (or `OUTSIDE`).
+    blocked: u32,
+    /// Per edge, the neighbour's edge back to this triangle (3 on the hull).
+    back: [u8; 3],
+}
+
 /// The triangulated workspace of one scene. Build it once per scene and share it (`Arc`).
 pub struct FreeSpace {
     cdt: ConstrainedDelaunayTriangulation<Point2<f64>>,
@@ -51,11 +65,8 @@ pub struct FreeSpace {
     vert_obstacle: Vec<u32>,
     /// Chord error allowed when drawing a tether (`FreeSpaceConfig::sagitta`).
     sagitta: f64,
-    tris: Vec<[u32; 3]>,
-    /// Neighbour across edge `i` (from vertex `i` to vertex `i+1`), or `NONE` on the hull.
-    nbrs: Vec<[u32; 3]>,
-    /// `NONE` for free triangles, else the obstacle index (or `OUTSIDE`).
-    blocked: Vec<u32>,
+    /// The triangles, each with what a walk reads of it in one record.
+    cells: Vec<Cell>,
     /// spade face index → triangle index.
     face_map: Vec<u32>,
     shapes: Vec<Shape>,
@@ -66,7 +77,7 @@ pub struct FreeSpace {
 
 impl std::fmt::Debug for FreeSpace {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("FreeSpace").field("vertices", &self.verts.len()).field("triangles", &self.tris.len()).finish()
+        f.debug_struct("FreeSpace").field("vertices", &self.verts.len()).field("triangles", &self.cells.len()).finish()
     }
 }
 
@@ -178,12 +189,21 @@ impl FreeSpace {
         let centers: Vec<Vec2> = shapes.iter().map(Shape::center).collect();
         let cuts = CutOrder::new(&centers);
         let sagitta = cfg.sagitta;
-        Ok(Self { cdt, verts, verts_out, vert_obstacle, sagitta, tris, nbrs, blocked, face_map, shapes, centers, cuts })
+        let cells = (0..tris.len())
+            .map(|t| {
+                let back = nbrs[t].map(|n| {
+                    let back = (n != NONE).then(|| nbrs[n as usize].iter().position(|&m| m as usize == t));
+                    back.flatten().map_or(3, |k| k as u8)
+                });
+                Cell { verts: tris[t], nbrs: nbrs[t], blocked: blocked[t], back }
+            })
+            .collect();
+        Ok(Self { cdt, verts, verts_out, vert_obstacle, sagitta, cells, face_map, shapes, centers, cuts })
     }
 
     /// Number of triangles (free and blocked).
     pub fn num_triangles(&self) -> usize {
-        self.tris.len()
+        self.cells.len()
     }
 
     /// Number of triangulation vertices.
@@ -213,12 +233,12 @@ impl FreeSpace {
 
     /// Vertices of triangle `t`, counter-clockwise.
     pub(crate) fn triangle(&self, t: u32) -> [u32; 3] {
-        self.tris[t as usize]
+        self.cells[t as usize].verts
     }
 
     /// The obstacle blocking triangle `t` (`Some(None)`: outside the bounds), `None` when free.
     fn blocked_obstacle(&self, t: u32) -> Option<Option<usize>> {
-        match self.blocked[t as usize] {
+        match self.cells[t as usize].blocked {
             NONE => None,
             OUTSIDE => Some(None),
             i => Some(Some(i as usize)),

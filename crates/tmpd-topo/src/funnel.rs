@@ -56,6 +56,13 @@ enum Op {
     Advance(Side),
 }
 
+/// A copy of `v` with room for a search's extension (a quarter more, and 32 at least).
+pub(crate) fn with_room<T: Copy>(v: &[T]) -> Vec<T> {
+    let mut out = Vec::with_capacity(v.len() + (v.len() / 4).max(32));
+    out.extend_from_slice(v);
+    out
+}
+
 /// Funnel state with an undo log.
 #[derive(Clone, Debug)]
 pub(crate) struct Funnel {
@@ -69,6 +76,18 @@ pub(crate) struct Funnel {
 impl Funnel {
     pub fn new(anchor: Vec2) -> Self {
         Self { anchor, path: vec![ANCHOR], chains: Default::default(), log: Vec::new() }
+    }
+
+    /// A copy with room to grow: a search extends its copies at once, and a copy made to its
+    /// length would move every vector on its first push.
+    pub fn copy_with_room(&self) -> Self {
+        let chain = |c: &Chain| Chain { items: with_room(&c.items), lo: c.lo };
+        Self {
+            anchor: self.anchor,
+            path: with_room(&self.path),
+            chains: [chain(&self.chains[0]), chain(&self.chains[1])],
+            log: with_room(&self.log),
+        }
     }
 
     /// Current length of the undo log (a mark to [`Funnel::undo_to`]).

@@ -2,7 +2,7 @@
 //! updated incrementally as segments are appended.
 
 use crate::freespace::{Drawn, FreeSpace, HomotopyKey, bend_angle, reduce_push};
-use crate::funnel::{Funnel, Side};
+use crate::funnel::{Funnel, Side, with_room};
 use crate::winding::cut_turns;
 use crate::{TopoError, angle_turns};
 use std::sync::{Arc, OnceLock};
@@ -122,7 +122,7 @@ impl TetherState {
             return Ok(());
         }
         // Walk first, commit after: an error leaves the state as it was.
-        let mut crossings = Vec::new();
+        let mut crossings = Vec::with_capacity(8 * points.len());
         let mut t = *self.sleeve.last().unwrap_or(&0);
         let mut prev = start;
         for (i, &q) in points.iter().enumerate() {
@@ -398,9 +398,9 @@ impl TetherState {
         TetherState {
             space: self.space.clone(),
             history,
-            sleeve: self.sleeve.clone(),
-            levels: self.levels.clone(),
-            funnel: self.funnel.clone(),
+            sleeve: with_room(&self.sleeve),
+            levels: with_room(&self.levels),
+            funnel: self.funnel.copy_with_room(),
             winding,
             end_turns,
             drawn: self.drawn.clone(),

@@ -10,6 +10,7 @@ impl FreeSpace {
     /// Whether `p` counts as strictly left of the directed edge `a→b`. A point exactly on the edge
     /// is assigned by a fixed rule per undirected edge (left of the lower-to-higher vertex id
     /// direction), so it belongs to exactly one of the two triangles sharing the edge.
+    #[inline]
     fn left_of(&self, a: u32, b: u32, p: Vec2) -> bool {
         let o = orient(self.vertex(a), self.vertex(b), p);
         if o != 0.0 { o > 0.0 } else { a < b }
@@ -70,9 +71,14 @@ impl FreeSpace {
         }
         // A straight segment enters each triangle at most once when it starts in `t`; more steps
         // mean it did not, and a walk that is not along one line may cycle.
-        for _ in 0..=self.tris.len() {
-            let v = self.triangle(t);
-            let out = [0, 1, 2].map(|i| !self.left_of(v[i], v[(i + 1) % 3], q));
+        // The edge `t` was entered through (none in the first triangle): `q` is on its inner side
+        // (the tie rule gives each edge's two sides opposite answers), so it needs no test.
+        let mut back = usize::MAX;
+        for _ in 0..=self.cells.len() {
+            let cell = &self.cells[t as usize];
+            let v = cell.verts;
+            let out_of = |i: usize| i != back && !self.left_of(v[i], v[(i + 1) % 3], q);
+            let out = [out_of(0), out_of(1), out_of(2)];
             let exit = match out {
                 [false, false, false] => return Ok(t),
                 [true, false, false] => 0,
@@ -91,7 +97,7 @@ impl FreeSpace {
                     }
                 }
             };
-            let n = self.nbrs[t as usize][exit];
+            let n = cell.nbrs[exit];
             if n == NONE {
                 return Err(TopoError::SegmentBlocked { segment, obstacle: None });
             }
@@ -99,6 +105,7 @@ impl FreeSpace {
                 return Err(TopoError::SegmentBlocked { segment, obstacle });
             }
             cross(t, n, exit);
+            back = cell.back[exit] as usize;
             t = n;
         }
         Err(TopoError::WalkLost { segment })
