@@ -292,11 +292,7 @@ impl TetherBounds {
         if c <= 0.0 {
             return Self { length: self.length + step, ..Self::UNKNOWN };
         }
-        let phi = if self.dir == Vec2::default() {
-            std::f64::consts::PI
-        } else {
-            self.dir.cross(d).atan2(self.dir.dot(d)).abs()
-        };
+        let phi = if self.dir == Vec2::default() { std::f64::consts::PI } else { angle_above(self.dir, d) };
         let turn = self.turn + phi;
         Self { length: self.length + step, wrap: (self.wrap + step / c).min(turn), turn, dir: d }
     }
@@ -305,6 +301,28 @@ impl TetherBounds {
     pub fn get(self) -> (f64, f64) {
         (self.length, self.wrap)
     }
+}
+
+/// An upper bound on the angle between `u` and `v` (radians, in `[0, π]`), above it by at most
+/// 5 × 10⁻⁵: a bound needs no more, and a polynomial arctangent (error near 10⁻⁵) costs a fraction
+/// of `atan2`, which every node of a checked branch takes.
+fn angle_above(u: Vec2, v: Vec2) -> f64 {
+    let (y, x) = (u.cross(v).abs(), u.dot(v));
+    let (lo, hi) = (y.min(x.abs()), y.max(x.abs()));
+    if hi == 0.0 {
+        return std::f64::consts::PI;
+    }
+    let r = lo / hi;
+    let r2 = r * r;
+    // atan on [0, 1] (Abramowitz & Stegun 4.4.49: error ≤ 10⁻⁵).
+    let mut a = r * (0.9998660 + r2 * (-0.3302995 + r2 * (0.1801410 + r2 * (-0.0851330 + r2 * 0.0208351))));
+    if y > x.abs() {
+        a = std::f64::consts::FRAC_PI_2 - a;
+    }
+    if x < 0.0 {
+        a = std::f64::consts::PI - a;
+    }
+    (a + 2e-5).min(std::f64::consts::PI)
 }
 
 /// Whether [`TetherBounds::read`]'s slack holds for tethers drawn on `tether`'s free space: one drawn
@@ -546,5 +564,29 @@ pub trait Planner {
     /// The settings it plans with, as recorded by the benchmarks (`config.json`).
     fn settings(&self) -> serde_json::Value {
         serde_json::Value::Null
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn angle_above_bounds_the_angle_closely() {
+        // Every direction against every other on a fine grid, the axes and opposite ones among
+        // them, at scales far apart.
+        let n = 720;
+        for i in 0..n {
+            for j in (0..n).step_by(7) {
+                let (a, b) =
+                    (std::f64::consts::TAU * i as f64 / n as f64, 0.37 + std::f64::consts::TAU * j as f64 / n as f64);
+                let (u, v) = (Vec2::new(a.cos(), a.sin()) * 1e-3, Vec2::new(b.cos(), b.sin()) * 7.0);
+                for (u, v) in [(u, v), (u, u * 2.0), (u, u * -3.0)] {
+                    let exact = u.cross(v).atan2(u.dot(v)).abs();
+                    let above = angle_above(u, v);
+                    assert!(above >= exact && above <= exact + 5e-5, "{above} for {exact}");
+                }
+            }
+        }
     }
 }

@@ -115,7 +115,17 @@ impl Finish<'_> {
     /// added in drawing order, as [`Drawn`]'s pushes would.
     fn length_and_wrap(&self) -> (f64, f64) {
         let b = self.base;
-        let (mut length, mut wraps) = (b.length, b.wraps.to_vec());
+        // A reading takes this once: on the stack where the scene is small enough.
+        let mut room = [0.0; 64];
+        let mut heap = Vec::new();
+        let wraps = if b.wraps.len() <= room.len() {
+            room[..b.wraps.len()].copy_from_slice(&b.wraps);
+            &mut room[..b.wraps.len()]
+        } else {
+            heap.extend_from_slice(&b.wraps);
+            &mut heap[..]
+        };
+        let mut length = b.length;
         let (mut before, mut last, mut last_on) = (b.parent.as_ref().map(|a| a.pt), b.pt, b.on);
         for &(p, o) in &self.tail {
             if let Some(a) = before
@@ -147,9 +157,11 @@ impl Stack for Drawn {
         // The bend at the last point is known now that the next one is.
         let wraps = match &b.parent {
             Some(a) if (b.on as usize) < b.wraps.len() => {
-                let mut w = b.wraps.to_vec();
-                w[b.on as usize] += bend_angle(a.pt, b.pt, p);
-                w.into()
+                let mut w: Arc<[f64]> = Arc::from(&b.wraps[..]);
+                if let Some(w) = Arc::get_mut(&mut w) {
+                    w[b.on as usize] += bend_angle(a.pt, b.pt, p);
+                }
+                w
             }
             _ => b.wraps.clone(),
         };
