@@ -141,11 +141,7 @@ pub(crate) struct TetherLimits {
 impl TetherLimits {
     /// The limits of a search whose tethers are drawn on `space`.
     pub fn new(limit: Option<f64>, capstan: Option<CapstanVeto>, space: &FreeSpace) -> Self {
-        let sure_wrap = capstan.map_or(f64::INFINITY, |c| {
-            let ln_k = c.max_ratio.ln();
-            if ln_k > 1e-6 { ln_k / c.mu * (1.0 - 1e-6) } else { f64::NEG_INFINITY }
-        });
-        Self { limit, capstan, bounded: bounds_hold(space), sure_wrap }
+        Self { limit, capstan, bounded: bounds_hold(space), sure_wrap: sure_wrap(capstan) }
     }
 
     /// Whether bounds `(length, wrap)` keep within the limits.
@@ -303,8 +299,17 @@ impl TetherBounds {
     }
 }
 
+/// [`TetherLimits::sure_wrap`] of a capstan veto (∞ without one).
+fn sure_wrap(capstan: Option<CapstanVeto>) -> f64 {
+    capstan.map_or(f64::INFINITY, |c| {
+        // K = ∞ is valid, and exp overflows to ∞ past μθ ≈ 709.8: no wrap is sure beyond that.
+        let ln_k = c.max_ratio.min(f64::MAX).ln();
+        if ln_k > 1e-6 { ln_k / c.mu * (1.0 - 1e-6) } else { f64::NEG_INFINITY }
+    })
+}
+
 /// An upper bound on the angle between `u` and `v` (radians, in `[0, π]`), above it by at most
-/// 5 × 10⁻⁵: a bound needs no more, and a polynomial arctangent (error near 10⁻⁵) costs a fraction
+/// 5 × 10⁻⁵: a bound needs no more, and a polynomial arctangent (error below 1.2 × 10⁻⁵) costs a fraction
 /// of `atan2`, which every node of a checked branch takes.
 fn angle_above(u: Vec2, v: Vec2) -> f64 {
     let (y, x) = (u.cross(v).abs(), u.dot(v));
@@ -314,7 +319,7 @@ fn angle_above(u: Vec2, v: Vec2) -> f64 {
     }
     let r = lo / hi;
     let r2 = r * r;
-    // atan on [0, 1] (Abramowitz & Stegun 4.4.49: error ≤ 10⁻⁵).
+    // atan on [0, 1] (Abramowitz & Stegun 4.4.49; these coefficients err by up to 1.15 × 10⁻⁵).
     let mut a = r * (0.9998660 + r2 * (-0.3302995 + r2 * (0.1801410 + r2 * (-0.0851330 + r2 * 0.0208351))));
     if y > x.abs() {
         a = std::f64::consts::FRAC_PI_2 - a;
@@ -570,6 +575,20 @@ pub trait Planner {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_wrap_sure_to_pass_passes_the_exponential_too() {
+        for mu in [0.0, 1e-300, 0.3, 1.0, 1000.0] {
+            for max_ratio in [1.0 + 1e-9, 1.5, 5.0, 1e300, f64::MAX, f64::INFINITY] {
+                let capstan = Some(CapstanVeto { mu, max_ratio });
+                let limits = TetherLimits { limit: None, capstan, bounded: true, sure_wrap: sure_wrap(capstan) };
+                for wrap in [0.0, 1e-3, 0.5, 5.36, 5.3648, 100.0, 709.0, 1e4, f64::INFINITY] {
+                    let exact = within_limits(None, capstan, (0.0, wrap));
+                    assert_eq!(limits.bounds_within((0.0, wrap)), exact, "μ {mu}, K {max_ratio}, θ {wrap}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn angle_above_bounds_the_angle_closely() {

@@ -123,6 +123,18 @@ fn a_non_finite_point_is_reported_as_such_and_leaves_the_tether_unchanged() {
 }
 
 #[test]
+fn a_walk_to_a_point_far_outside_is_blocked_whatever_its_size() {
+    // Past ~1e154 an orientation's products overflow to NaN: the walk must still say blocked.
+    let space = one_circle();
+    for far in [Vec2::new(3.0, 0.5), Vec2::new(1.7e308, 0.0), Vec2::new(-1e200, 1e200)] {
+        let path = [Vec2::new(0.5, 0.5), far];
+        assert!(matches!(space.homotopy_key(&path), Err(TopoError::SegmentBlocked { obstacle: None, .. })), "{far:?}");
+        let mut tether = TetherState::new(space.clone(), path[0]).unwrap();
+        assert!(matches!(tether.extend(&[far]), Err(TopoError::SegmentBlocked { obstacle: None, .. })), "{far:?}");
+    }
+}
+
+#[test]
 fn an_empty_scene_is_one_free_region_with_straight_tethers() {
     let space = Arc::new(FreeSpace::new(&scene_of(Vec::new())).unwrap());
     assert!(space.centers().is_empty());

@@ -157,11 +157,8 @@ impl Stack for Drawn {
         // The bend at the last point is known now that the next one is.
         let wraps = match &b.parent {
             Some(a) if (b.on as usize) < b.wraps.len() => {
-                let mut w: Arc<[f64]> = Arc::from(&b.wraps[..]);
-                if let Some(w) = Arc::get_mut(&mut w) {
-                    w[b.on as usize] += bend_angle(a.pt, b.pt, p);
-                }
-                w
+                let (on, bend) = (b.on as usize, bend_angle(a.pt, b.pt, p));
+                b.wraps.iter().enumerate().map(|(i, &w)| if i == on { w + bend } else { w }).collect()
             }
             _ => b.wraps.clone(),
         };

@@ -69,11 +69,17 @@ impl FreeSpace {
         if let Some(&point) = [p, q].iter().find(|x| !x.is_finite()) {
             return Err(TopoError::NonFinitePoint { point });
         }
+        // Far enough out, an orientation's products overflow to NaN, which reads as outside every
+        // edge; no such point is in the scene.
+        if q.x.abs().max(q.y.abs()) > 1e100 {
+            return Err(TopoError::SegmentBlocked { segment, obstacle: None });
+        }
+        // The edge `t` was entered through (none in the first triangle): `q` is on its inner side
+        // (`orient` is exactly antisymmetric and the tie rule gives each edge's two sides opposite
+        // answers), so it needs no test.
+        let mut back = usize::MAX;
         // A straight segment enters each triangle at most once when it starts in `t`; more steps
         // mean it did not, and a walk that is not along one line may cycle.
-        // The edge `t` was entered through (none in the first triangle): `q` is on its inner side
-        // (the tie rule gives each edge's two sides opposite answers), so it needs no test.
-        let mut back = usize::MAX;
         for _ in 0..=self.cells.len() {
             let cell = &self.cells[t as usize];
             let v = cell.verts;
