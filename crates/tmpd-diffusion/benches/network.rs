@@ -1,5 +1,5 @@
 //! Network timing: forward at B = 50 and 70 (the sampler's [`InferenceUnet`], the same on the
-//! direct convolutions, and candle's [`TemporalUnet::forward`]), and one training step (forward + backward) at B = 128, on the CPU
+//! fast convolutions (Winograd + direct), and candle's [`TemporalUnet::forward`]), and one training step (forward + backward) at B = 128, on the CPU
 //! with the machine's threads. `cargo bench -p tmpd-diffusion --bench network`
 
 use candle_core::{DType, Device, Tensor};
@@ -22,8 +22,8 @@ fn main() -> candle_core::Result<()> {
     let map = VarMap::new();
     let net = TemporalUnet::new(&UnetConfig::default(), VarBuilder::from_varmap(&map, DType::F32, &dev))?;
     tmpd_diffusion::train::init_weights(&map, 0)?;
-    let fast = InferenceUnet::new(&net)?;
-    let direct = InferenceUnet::new(&net)?.with_fast_kernels();
+    let sampler = InferenceUnet::new(&net)?;
+    let fast = InferenceUnet::new(&net)?.with_fast_kernels();
     for b in [50usize, 70] {
         let x = Tensor::randn(0f32, 1.0, (b, 64, 2), &dev)?;
         let xs = x.flatten_all()?.to_vec1::<f32>()?;
@@ -38,15 +38,15 @@ fn main() -> candle_core::Result<()> {
                 .skip(2)
                 .collect()
         };
-        let ours = time(&|| drop(fast.forward(&xs, b, 5)));
-        let ours_direct = time(&|| drop(direct.forward(&xs, b, 5)));
+        let ours = time(&|| drop(sampler.forward(&xs, b, 5)));
+        let ours_fast = time(&|| drop(fast.forward(&xs, b, 5)));
         let candle = time(&|| drop(net.forward(&x, &t)));
         println!(
-            "forward B={b}: sampler (InferenceUnet) median {:.1} ms, min {:.1} ms; on the direct convolutions median {:.1} ms, min {:.1} ms; candle graph median {:.1} ms, min {:.1} ms",
+            "forward B={b}: sampler (InferenceUnet) median {:.1} ms, min {:.1} ms; on the fast convolutions median {:.1} ms, min {:.1} ms; candle graph median {:.1} ms, min {:.1} ms",
             median(ours.clone()) * 1e3,
             min(&ours) * 1e3,
-            median(ours_direct.clone()) * 1e3,
-            min(&ours_direct) * 1e3,
+            median(ours_fast.clone()) * 1e3,
+            min(&ours_fast) * 1e3,
             median(candle.clone()) * 1e3,
             min(&candle) * 1e3
         );

@@ -288,7 +288,7 @@ impl TetherBounds {
         if c <= 0.0 {
             return Self { length: self.length + step, ..Self::UNKNOWN };
         }
-        let phi = if self.dir == Vec2::default() { std::f64::consts::PI } else { angle_above(self.dir, d) };
+        let phi = angle_above(self.dir, d);
         let turn = self.turn + phi;
         Self { length: self.length + step, wrap: (self.wrap + step / c).min(turn), turn, dir: d }
     }
@@ -308,8 +308,8 @@ fn sure_wrap(capstan: Option<CapstanVeto>) -> f64 {
     })
 }
 
-/// An upper bound on the angle between `u` and `v` (radians, in `[0, π]`), above it by at most
-/// 5 × 10⁻⁵: a bound needs no more, and a polynomial arctangent (error below 1.2 × 10⁻⁵) costs a fraction
+/// An upper bound on the angle between `u` and `v` (radians, in `[0, π]`; π where either is zero,
+/// a direction unknown), above it by at most 5 × 10⁻⁵: a bound needs no more, and a polynomial arctangent (error below 1.2 × 10⁻⁵) costs a fraction
 /// of `atan2`, which every node of a checked branch takes.
 fn angle_above(u: Vec2, v: Vec2) -> f64 {
     let (y, x) = (u.cross(v).abs(), u.dot(v));

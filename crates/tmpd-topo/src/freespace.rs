@@ -191,9 +191,10 @@ impl FreeSpace {
         let sagitta = cfg.sagitta;
         let cells = (0..tris.len())
             .map(|t| {
+                // `NONE` indexes past the end: no neighbour, no edge back.
                 let back = nbrs[t].map(|n| {
-                    let back = (n != NONE).then(|| nbrs[n as usize].iter().position(|&m| m as usize == t));
-                    back.flatten().map_or(3, |k| k as u8)
+                    let edge = nbrs.get(n as usize).and_then(|m| m.iter().position(|&e| e as usize == t));
+                    edge.map_or(3, |k| k as u8)
                 });
                 Cell { verts: tris[t], nbrs: nbrs[t], blocked: blocked[t], back }
             })
