@@ -30,7 +30,7 @@ pub use grid::ObstacleGrid;
 pub use maps::{BASE_MAPS, base_map};
 pub use scene::{Bounds, Obstacle, Scene, Shape, path_from_json_str, path_to_json_string};
 pub use trial::{Trial, TrialConfig, sample_trial};
-pub use vec2::{Vec2, polyline_length, resample_polyline, smoothness};
+pub use vec2::{Vec2, atan2_approx, polyline_length, resample_polyline, smoothness};
 pub use walk::random_walk;
 
 /// A seed for stream `stream` of a run seeded with `seed` (SplitMix64 of both), so parallel work

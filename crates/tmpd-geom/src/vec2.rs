@@ -96,6 +96,27 @@ impl Neg for Vec2 {
     }
 }
 
+/// `atan2(y, x)` to within 1.2 × 10⁻⁵ rad (0 where both are zero), by a polynomial arctangent
+/// (Abramowitz & Stegun 4.4.49) at a fraction of the cost: for sums of many small turns that a
+/// slack covers (a tether's wrap followed move by move, bounds on it).
+pub fn atan2_approx(y: f64, x: f64) -> f64 {
+    let (ay, ax) = (y.abs(), x.abs());
+    let (lo, hi) = (ay.min(ax), ay.max(ax));
+    if hi == 0.0 {
+        return 0.0;
+    }
+    let r = lo / hi;
+    let r2 = r * r;
+    let mut a = r * (0.9998660 + r2 * (-0.3302995 + r2 * (0.1801410 + r2 * (-0.0851330 + r2 * 0.0208351))));
+    if ay > ax {
+        a = std::f64::consts::FRAC_PI_2 - a;
+    }
+    if x < 0.0 {
+        a = std::f64::consts::PI - a;
+    }
+    if y < 0.0 { -a } else { a }
+}
+
 /// Length of a polyline.
 pub fn polyline_length(points: &[Vec2]) -> f64 {
     points.windows(2).map(|w| w[0].dist(w[1])).sum()

@@ -6,7 +6,7 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use tmpd_geom::{Scene, Vec2};
+use tmpd_geom::{Scene, Vec2, atan2_approx};
 use tmpd_topo::{
     CapstanVeto, ClassKey, FreeSpace, SearchTether, TautReading, TetherState, within_limits, within_tether_length,
 };
@@ -165,12 +165,23 @@ impl TetherLimits {
         self,
         bound: &mut TetherBounds,
         audit: &audit::Audit,
-        mut read: impl FnMut() -> Result<TautReading, PlanError>,
+        read: impl FnMut() -> Result<TautReading, PlanError>,
     ) -> Result<bool, PlanError> {
+        self.check_reading(bound, audit, read).map(|(within, _)| within)
+    }
+
+    /// [`TetherLimits::check`], and whether the bounds are now a reading's (`read` also runs
+    /// under unit tests where they are not).
+    pub fn check_reading(
+        self,
+        bound: &mut TetherBounds,
+        audit: &audit::Audit,
+        mut read: impl FnMut() -> Result<TautReading, PlanError>,
+    ) -> Result<(bool, bool), PlanError> {
         if self.bounded && self.bounds_within(bound.get()) {
             #[cfg(test)]
             audit.spared(read()?, *bound);
-            return Ok(true);
+            return Ok((true, false));
         }
         let r = read()?;
         #[cfg(test)]
@@ -178,7 +189,7 @@ impl TetherLimits {
         #[cfg(not(test))]
         let _ = audit;
         *bound = TetherBounds::read(r);
-        Ok(self.allows(r))
+        Ok((self.allows(r), true))
     }
 }
 
@@ -277,6 +288,15 @@ impl TetherBounds {
         Self { length, wrap, turn: wrap, dir: r.last_piece }
     }
 
+    /// The bounds after a straight move of length `step` of a tether whose contacts were
+    /// followed through it from a reading ([`tmpd_topo::ContactStacks`]): the followed wrap
+    /// `wrap`, with the reading's slack (the followed wrap, on the true shapes, is within 10⁻³ of
+    /// the drawn one), and the last piece `piece`.
+    pub fn with_followed(self, step: f64, wrap: f64, piece: Vec2) -> Self {
+        let wrap = wrap + 0.1;
+        Self { length: self.length + step, wrap, turn: wrap, dir: piece }
+    }
+
     /// The bounds after a straight move from `from` to `to` whose every point is `clearance` or
     /// more from every obstacle.
     pub fn after(self, from: Vec2, to: Vec2, clearance: f64) -> Self {
@@ -309,25 +329,15 @@ fn sure_wrap(capstan: Option<CapstanVeto>) -> f64 {
 }
 
 /// An upper bound on the angle between `u` and `v` (radians, in `[0, π]`; π where either is zero,
-/// a direction unknown), above it by at most 5 × 10⁻⁵: a bound needs no more, and a polynomial arctangent (error below 1.2 × 10⁻⁵) costs a fraction
-/// of `atan2`, which every node of a checked branch takes.
+/// a direction unknown), above it by at most 5 × 10⁻⁵: a bound needs no more, and a polynomial
+/// arctangent ([`atan2_approx`]) costs a fraction of `atan2`, which every node of a checked branch
+/// takes.
 fn angle_above(u: Vec2, v: Vec2) -> f64 {
     let (y, x) = (u.cross(v).abs(), u.dot(v));
-    let (lo, hi) = (y.min(x.abs()), y.max(x.abs()));
-    if hi == 0.0 {
+    if y == 0.0 && x == 0.0 {
         return std::f64::consts::PI;
     }
-    let r = lo / hi;
-    let r2 = r * r;
-    // atan on [0, 1] (Abramowitz & Stegun 4.4.49; these coefficients err by up to 1.15 × 10⁻⁵).
-    let mut a = r * (0.9998660 + r2 * (-0.3302995 + r2 * (0.1801410 + r2 * (-0.0851330 + r2 * 0.0208351))));
-    if y > x.abs() {
-        a = std::f64::consts::FRAC_PI_2 - a;
-    }
-    if x < 0.0 {
-        a = std::f64::consts::PI - a;
-    }
-    (a + 2e-5).min(std::f64::consts::PI)
+    (atan2_approx(y, x) + 2e-5).min(std::f64::consts::PI)
 }
 
 /// Whether [`TetherBounds::read`]'s slack holds for tethers drawn on `tether`'s free space: one drawn

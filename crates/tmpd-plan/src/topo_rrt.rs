@@ -8,7 +8,10 @@
 //! and wrap angle are made when a branch through it is first checked and kept for the next (its
 //! tether read only where the bounds from the last reading up the branch cannot keep it within
 //! the limits), and the first node where the tether breaks either is pruned with its subtree
-//! (every branch through it breaks it there) as the tree grows on.
+//! (every branch through it breaks it there) as the tree grows on. Under the capstan veto the
+//! wrap angle is not bounded but known down a branch: the contacts of the root's tether (or of
+//! the last reading) are followed move by move ([`ContactStacks`]), so most branches are checked
+//! with no reading past the root, and with it no walk of the tether through the triangulation.
 //!
 //! Once a branch has failed that check, the tree checks each node as it adds it (and drops the
 //! ones refused), and an extension the limits refuse is tried once more from the nearest node of
@@ -28,7 +31,8 @@ use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use tmpd_geom::Vec2;
 use tmpd_topo::{
-    CapstanVeto, DEFAULT_THRESHOLD, SearchTether, TautReading, TetherState, Veto, VetoMode, add_segment_winding,
+    CapstanVeto, Contact, ContactStacks, DEFAULT_THRESHOLD, Followed, SearchTether, TautReading, TetherState, Veto,
+    VetoMode, add_segment_winding,
 };
 
 /// Topo-RRT parameters; defaults from the paper and its code.
@@ -132,13 +136,27 @@ impl Planner for TopoRrt {
             _ => None,
         };
         let root = if checked { req.tether.or(own_root.as_ref()) } else { None };
-        let root_bounds = root.map(|t| (TetherBounds::read(t.reading()), TetherLimits::new(limit, capstan, t.space())));
+        // The root's bounds and, under the capstan veto, its contacts, to follow down the
+        // branches checked.
+        let (root_bounds, root_follow) = match root {
+            Some(t) => {
+                let (reading, contacts) =
+                    if capstan.is_some() { t.reading_and_contacts() } else { (t.reading(), None) };
+                let follow = capstan.map(|_| {
+                    let mut stacks = ContactStacks::new(t.anchor());
+                    let followed = contacts.and_then(|c| stacks.start(t.space(), &c, t.end()));
+                    (stacks, followed)
+                });
+                (Some((TetherBounds::read(reading), TetherLimits::new(limit, capstan, t.space()))), follow)
+            }
+            None => (None, None),
+        };
         for restart in 0..=self.cfg.restarts {
             let mut tree = Tree::new(req.start);
             let mut wind: Vec<f64> = vec![0.0; m]; // node-major winding vectors of the branches
             // Under a length budget or a capstan veto, by node: its tether where one was kept, and
             // bounds on its length and wrap angle where it was checked (few nodes are).
-            let mut checks = root.zip(root_bounds).map(|(t, (b, l))| BranchChecks::new(t, b, l));
+            let mut checks = root.zip(root_bounds).map(|(t, (b, l))| BranchChecks::new(t, b, l, root_follow.clone()));
             // Once a branch has failed the check: the nodes by class, and each node is checked
             // as it is added.
             let mut classes: Option<Classes> = None;
@@ -168,8 +186,7 @@ impl Planner for TopoRrt {
                     let i = tree.add(to, n);
                     wind.extend_from_slice(&w);
                     let Some(c) = &mut checks else { break Some(i) };
-                    c.clearance.push(clearance + r);
-                    c.bounds.push(None);
+                    c.push_node(clearance + r);
                     let Some(classes) = &mut classes else { break Some(i) };
                     if c.node_within(&mut tree, i)? {
                         classes.add(&tree, &wind, &centers, i);
@@ -178,8 +195,7 @@ impl Planner for TopoRrt {
                     // Refused nodes go: kept pruned, each would lengthen every nearest-node scan.
                     tree.pop();
                     wind.truncate(i * m);
-                    c.clearance.pop();
-                    c.bounds.pop();
+                    c.pop_node();
                     match retry.then(|| classes.nearest_in_another(&tree, n, q, rng)).flatten() {
                         Some(k) => (n, retry) = (k, false),
                         None => break None,
@@ -275,20 +291,71 @@ struct BranchChecks<'a> {
     limits: TetherLimits,
     /// The tethers kept, the root's aside.
     tethers: HashMap<usize, SearchTether>,
-    /// Per node, its bounds where it was checked.
-    bounds: Vec<Option<TetherBounds>>,
-    /// Per node, how far the move into it keeps from every obstacle (the tree checked it free).
-    clearance: Vec<f64>,
+    /// Per node, how far the move into it keeps from every obstacle (the tree checked it free),
+    /// and where it was checked, its check's index in `checked`.
+    nodes: Vec<NodeCheck>,
+    /// The checks made: a node's bounds and, under the capstan veto, its tether followed where
+    /// it was (few nodes are checked, and a check is large).
+    checked: Vec<(TetherBounds, Option<Followed>)>,
+    /// Under the capstan veto, the contacts followed ([`ContactStacks`]: the wrap of a node whose
+    /// parent's was followed is known, not bounded, and a reading is then rarely needed).
+    stacks: Option<ContactStacks>,
 }
 
+/// A node's record in [`BranchChecks`].
+#[derive(Clone, Copy)]
+struct NodeCheck {
+    clearance: f64,
+    /// `NOT`: not checked.
+    checked: u32,
+}
+
+const NOT: u32 = u32::MAX;
+
 impl<'a> BranchChecks<'a> {
-    fn new(root: &'a TetherState, bounds: TetherBounds, limits: TetherLimits) -> Self {
-        Self { root, limits, tethers: HashMap::new(), bounds: vec![Some(bounds)], clearance: vec![f64::INFINITY] }
+    fn new(
+        root: &'a TetherState,
+        bounds: TetherBounds,
+        limits: TetherLimits,
+        follow: Option<(ContactStacks, Option<Followed>)>,
+    ) -> Self {
+        let (stacks, followed) = follow.map_or((None, None), |(s, f)| (Some(s), f));
+        Self {
+            root,
+            limits,
+            tethers: HashMap::new(),
+            nodes: vec![NodeCheck { clearance: f64::INFINITY, checked: 0 }],
+            checked: vec![(bounds, followed)],
+            stacks,
+        }
     }
 
-    /// Node `k`'s bounds (checked).
-    fn bound(&self, k: usize) -> TetherBounds {
-        self.bounds[k].expect("a checked node")
+    /// A node added to the tree, its move `clearance` from every obstacle.
+    fn push_node(&mut self, clearance: f64) {
+        self.nodes.push(NodeCheck { clearance, checked: NOT });
+    }
+
+    /// The last node added removed.
+    fn pop_node(&mut self) {
+        self.nodes.pop();
+    }
+
+    /// The bounds after node `k`'s (the move from its point `from` to `to`, `clearance` from
+    /// every obstacle), and the tether there followed where `k`'s was.
+    fn bound_after(&mut self, k: usize, from: Vec2, to: Vec2, clearance: f64) -> (TetherBounds, Option<Followed>) {
+        let (bound, followed) = &self.checked[self.nodes[k].checked as usize];
+        if let Some((f, stacks)) = followed.as_ref().zip(self.stacks.as_mut())
+            && let Some(g) = stacks.follow(self.root.space(), f, to)
+        {
+            return (bound.with_followed(from.dist(to), g.wrap(), stacks.last_piece(&g)), Some(g));
+        }
+        (bound.after(from, to, clearance), None)
+    }
+
+    /// Starts following the tether read at a node at `x` from its contacts.
+    fn follow_read(&mut self, contacts: Option<Vec<Contact>>, x: Vec2) -> Option<Followed> {
+        let stacks = self.stacks.as_mut()?;
+        stacks.start(self.root.space(), &contacts?, x)
     }
 
     /// Whether the tether keeps within the limits at every node of the branch to node `i` and
@@ -299,11 +366,11 @@ impl<'a> BranchChecks<'a> {
     /// kept at the last node it reached.
     fn branch_within(&mut self, tree: &mut Tree, i: usize, onward: f64, goal: Vec2) -> Result<bool, PlanError> {
         let branch = tree.branch(i);
-        let mut work = BranchTether::default();
+        let mut work = BranchTether::new(self.stacks.is_some());
         if !self.nodes_within(tree, &branch, &mut work)? {
             return Ok(false); // the tether read last is at the node pruned
         }
-        let mut bound = self.bound(i).after(tree.point(i), goal, onward);
+        let (mut bound, _) = self.bound_after(i, tree.point(i), goal, onward);
         let read = || work.read(tree, self.root, &self.tethers, &branch, Some(goal));
         let within = self.limits.check(&mut bound, &audit::TOPO_RRT, read)?;
         work.keep(&mut self.tethers);
@@ -313,7 +380,7 @@ impl<'a> BranchChecks<'a> {
     /// Whether the tether keeps within the limits at node `i`, just added, and every node above
     /// it not checked yet; the first node over a limit is pruned with its subtree.
     fn node_within(&mut self, tree: &mut Tree, i: usize) -> Result<bool, PlanError> {
-        let mut work = BranchTether::default();
+        let mut work = BranchTether::new(self.stacks.is_some());
         let within = self.nodes_within(tree, &tree.branch(i), &mut work)?;
         // Every node may be read here: a tether kept at each would take a sleeve per node.
         if within && work.extended >= KEEP_EVERY {
@@ -328,16 +395,21 @@ impl<'a> BranchChecks<'a> {
     fn nodes_within(&mut self, tree: &mut Tree, branch: &[usize], work: &mut BranchTether) -> Result<bool, PlanError> {
         let (limits, root) = (self.limits, self.root);
         // The root's bounds are its reading's: known.
-        let known = branch.iter().rposition(|&k| self.bounds[k].is_some()).unwrap_or(0);
+        let known = branch.iter().rposition(|&k| self.nodes[k].checked != NOT).unwrap_or(0);
         for w in known + 1..branch.len() {
             let (parent, k) = (branch[w - 1], branch[w]);
-            let mut bound = self.bound(parent).after(tree.point(parent), tree.point(k), self.clearance[k]);
+            let to = tree.point(k);
+            let (mut bound, followed) = self.bound_after(parent, tree.point(parent), to, self.nodes[k].clearance);
             let read = || work.read(tree, root, &self.tethers, &branch[..=w], None);
-            if !limits.check(&mut bound, &audit::TOPO_RRT, read)? {
+            let (within, read) = limits.check_reading(&mut bound, &audit::TOPO_RRT, read)?;
+            let contacts = work.contacts.take();
+            if !within {
                 tree.prune(k);
                 return Ok(false);
             }
-            self.bounds[k] = Some(bound);
+            let followed = if read { self.follow_read(contacts, to) } else { followed };
+            self.checked.push((bound, followed));
+            self.nodes[k].checked = (self.checked.len() - 1) as u32;
         }
         Ok(true)
     }
@@ -346,12 +418,15 @@ impl<'a> BranchChecks<'a> {
 /// A tether moved down one branch: a copy of the nearest node's up the branch that has one,
 /// extended node by node as far as a node is read (one copy per branch checked, not one per node
 /// read).
-#[derive(Default)]
 struct BranchTether {
     /// The node it has reached, and the tether.
     at: Option<(usize, SearchTether)>,
     /// The points it was extended by since it was copied.
     extended: usize,
+    /// Whether a node's reading also takes its tether's contacts (to follow them on), and those
+    /// of the last node read.
+    want_contacts: bool,
+    contacts: Option<Vec<Contact>>,
 }
 
 /// Once every node is checked as it is added, a node's tether is kept only where it was extended
@@ -359,6 +434,10 @@ struct BranchTether {
 const KEEP_EVERY: usize = 8;
 
 impl BranchTether {
+    fn new(want_contacts: bool) -> Self {
+        Self { at: None, extended: 0, want_contacts, contacts: None }
+    }
+
     /// Reads the tether of the last node of `branch` (root first), or with `onward`, of that node
     /// moved on to it (the tether stays at the node). Where every move since the tether it starts
     /// from stays in that tether's last triangle, it reads that one there (no copy, no extension).
@@ -383,12 +462,18 @@ impl BranchTether {
         };
         let held =
             |holds: &dyn Fn(Vec2) -> bool| branch[from + 1..].iter().map(|&k| tree.point(k)).chain(onward).all(holds);
+        // With its contacts where a node's reading is to be followed on.
+        let want = self.want_contacts && onward.is_none();
         let shortcut = match (&self.at, kept) {
-            (Some((_, t)), _) => held(&|p| t.holds(p)).then(|| t.reading_at(x)),
-            (None, Some(k)) => held(&|p| tethers[&branch[k]].holds(p)).then(|| tethers[&branch[k]].reading_at(x)),
-            (None, None) => held(&|p| root.holds(p)).then(|| root.reading_at(x)),
+            (Some((_, t)), _) => held(&|p| t.holds(p)).then(|| t.reading_at_with(x, want)),
+            (None, Some(k)) => {
+                let t = &tethers[&branch[k]];
+                held(&|p| t.holds(p)).then(|| t.reading_at_with(x, want))
+            }
+            (None, None) => held(&|p| root.holds(p)).then(|| root.reading_at_with(x, want)),
         };
-        if let Some(Some(r)) = shortcut {
+        if let Some(Some((r, contacts))) = shortcut {
+            self.contacts = contacts;
             return Ok(r);
         }
         let (at, t) = self.at.get_or_insert_with(|| match kept {
@@ -402,6 +487,11 @@ impl BranchTether {
             *at = last;
         }
         match onward {
+            None if want => {
+                let (r, contacts) = t.reading_and_contacts();
+                self.contacts = contacts;
+                Ok(r)
+            }
             None => Ok(t.reading()),
             Some(to) => match t.reading_at(to) {
                 Some(r) => Ok(r),

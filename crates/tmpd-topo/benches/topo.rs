@@ -1,6 +1,7 @@
 //! Topology benchmarks: winding vector, taut tether from scratch, incremental append, homotopy key
 //! and triangulation, on the dense2d map (30 obstacles) with a 5 × 64-point history and a 64-point
-//! candidate.
+//! candidate; and the history's contacts followed through the candidate's moves, beside its search
+//! copy extended by them and read once (what following spares Topo-RRT's checks).
 //!
 //! `cargo bench -p tmpd-topo`
 
@@ -11,7 +12,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::sync::Arc;
 use tmpd_geom::{Vec2, base_map};
-use tmpd_topo::{FreeSpace, TetherState, winding_vector};
+use tmpd_topo::{ContactStacks, FreeSpace, TetherState, winding_vector};
 
 fn setup() -> (tmpd_geom::Scene, Vec<Vec2>, Vec<Vec2>) {
     let scene = base_map("dense2d").expect("embedded map");
@@ -45,6 +46,24 @@ fn benches(c: &mut Criterion) {
         })
     });
     c.bench_function("homotopy key (384 pts)", |b| b.iter(|| space.homotopy_key(black_box(&all)).expect("free")));
+    let contacts = state.contacts().expect("bends on obstacles");
+    let follow = || {
+        let mut stacks = ContactStacks::new(state.anchor());
+        let mut f = stacks.start(&space, &contacts, state.end());
+        for &p in &candidate[1..] {
+            f = f.and_then(|g| stacks.follow(&space, &g, black_box(p)));
+        }
+        f.map(|g| g.wrap())
+    };
+    assert!(follow().is_some(), "the contacts are followed through every move");
+    c.bench_function("contacts followed through 64 moves", |b| b.iter(follow));
+    c.bench_function("search tether extended by 64 moves, read once", |b| {
+        b.iter(|| {
+            let mut t = state.for_search();
+            t.extend(black_box(&candidate[1..])).expect("free");
+            t.reading().wrap
+        })
+    });
     c.bench_function("triangulate dense2d free space", |b| b.iter(|| FreeSpace::new(black_box(&scene)).expect("ok")));
 }
 

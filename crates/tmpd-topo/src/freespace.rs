@@ -24,6 +24,7 @@ pub use walk::HomotopyKey;
 pub(crate) use walk::reduce_push;
 
 use crate::TopoError;
+use crate::contacts::Discs;
 use crate::winding::CutOrder;
 use polygon::{bounds_ring, inside_convex};
 use robust::{Coord, orient2d};
@@ -73,6 +74,8 @@ pub struct FreeSpace {
     centers: Vec<Vec2>,
     /// The centres in the order a winding sweep visits them (`TetherState::extend`).
     cuts: CutOrder,
+    /// The obstacles as a followed tether's piece tests them ([`crate::ContactStacks`]).
+    discs: Discs,
 }
 
 impl std::fmt::Debug for FreeSpace {
@@ -199,7 +202,8 @@ impl FreeSpace {
                 Cell { verts: tris[t], nbrs: nbrs[t], blocked: blocked[t], back }
             })
             .collect();
-        Ok(Self { cdt, verts, verts_out, vert_obstacle, sagitta, cells, face_map, shapes, centers, cuts })
+        let discs = Discs::new(&shapes);
+        Ok(Self { cdt, verts, verts_out, vert_obstacle, sagitta, cells, face_map, shapes, centers, cuts, discs })
     }
 
     /// Number of triangles (free and blocked).
@@ -217,9 +221,19 @@ impl FreeSpace {
         self.sagitta
     }
 
+    /// The obstacles' shapes in scene order.
+    pub fn shapes(&self) -> &[Shape] {
+        &self.shapes
+    }
+
     /// Obstacle centres in scene order (the reference points of winding vectors).
     pub fn centers(&self) -> &[Vec2] {
         &self.centers
+    }
+
+    /// The obstacles' discs for following a tether's contacts.
+    pub(crate) fn discs(&self) -> &Discs {
+        &self.discs
     }
 
     /// The centres' order for winding sweeps.

@@ -12,6 +12,7 @@
 //! - [`ClassKey`]: how classes are told apart (exact, or the paper's [`same_winding_class`]).
 
 mod class;
+mod contacts;
 mod energy;
 mod error;
 mod freespace;
@@ -22,6 +23,7 @@ mod tether;
 mod winding;
 
 pub use class::{ClassKey, same_winding_class, winding_cell};
+pub use contacts::{Contact, ContactStacks, Followed};
 pub use energy::{Barrier, DEFAULT_THRESHOLD, Veto, VetoMode, is_tangled, max_abs_winding_along};
 pub use error::TopoError;
 pub use freespace::{FreeSpace, FreeSpaceConfig, HomotopyKey, PATH_TOLERANCE};

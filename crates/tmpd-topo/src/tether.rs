@@ -4,7 +4,7 @@
 use crate::freespace::{Drawn, FreeSpace, HomotopyKey, bend_angle, reduce_push};
 use crate::funnel::{Funnel, Side, with_room};
 use crate::winding::cut_turns;
-use crate::{TopoError, angle_turns};
+use crate::{Contact, TopoError, angle_turns};
 use std::sync::{Arc, OnceLock};
 use tmpd_geom::{Vec2, polyline_length};
 
@@ -280,11 +280,33 @@ impl TetherState {
     }
 
     fn read_drawn(&self, x: Vec2) -> TautReading {
+        self.read_drawn_with(x, false).0
+    }
+
+    fn read_drawn_with(&self, x: Vec2, contacts: bool) -> (TautReading, Option<Vec<Contact>>) {
         let space = &*self.space;
         let mut ids = Vec::new();
         self.funnel.chain_to(x, &|v| space.vertex(v), &mut ids);
-        let (length, wrap, before) = space.length_and_wrap_on(self.drawn_fixed(), &ids, x);
-        TautReading { length, wrap, last_piece: x - before }
+        let (length, wrap, before, contacts) = space.length_and_wrap_on(self.drawn_fixed(), &ids, x, contacts);
+        (TautReading { length, wrap, last_piece: x - before }, contacts)
+    }
+
+    /// [`TetherState::reading`], and the taut tether's contacts, anchor first: each run of its
+    /// bends on one obstacle (for [`crate::ContactStacks::start`]; `None` where a bend lies on no
+    /// obstacle), drawn once for both.
+    pub fn reading_and_contacts(&self) -> (TautReading, Option<Vec<Contact>>) {
+        self.read_drawn_with(self.end(), true)
+    }
+
+    /// [`TetherState::reading_at`], and with `contacts` the contacts there
+    /// ([`TetherState::reading_and_contacts`]).
+    pub fn reading_at_with(&self, x: Vec2, contacts: bool) -> Option<(TautReading, Option<Vec<Contact>>)> {
+        self.holds(x).then(|| self.read_drawn_with(x, contacts))
+    }
+
+    /// [`TetherState::reading_and_contacts`]' contacts.
+    pub fn contacts(&self) -> Option<Vec<Contact>> {
+        self.reading_and_contacts().1
     }
 
     /// The persistent drawing of the anchor and the funnel's fixed path, drawing the vertices
@@ -484,6 +506,21 @@ impl SearchTether {
     /// of the sleeve ([`TetherState::length_and_wrap_at`]); `None` where it does not.
     pub fn reading_at(&self, x: Vec2) -> Option<TautReading> {
         self.0.reading_at(x)
+    }
+
+    /// [`TetherState::reading_and_contacts`].
+    pub fn reading_and_contacts(&self) -> (TautReading, Option<Vec<Contact>>) {
+        self.0.reading_and_contacts()
+    }
+
+    /// [`TetherState::reading_at_with`].
+    pub fn reading_at_with(&self, x: Vec2, contacts: bool) -> Option<(TautReading, Option<Vec<Contact>>)> {
+        self.0.reading_at_with(x, contacts)
+    }
+
+    /// [`TetherState::contacts`].
+    pub fn contacts(&self) -> Option<Vec<Contact>> {
+        self.0.contacts()
     }
 
     /// [`TetherState::holds`].

@@ -187,7 +187,16 @@ fn wrap_angles_are_the_arc_on_a_circle_and_the_turn_at_a_box_corner() {
     let got = t.wrap_angles();
     assert!((got[0] - want).abs() < 5e-3, "{} vs {want}", got[0]);
     assert!((t.capstan_ratio(0.3) - (0.3 * got[0]).exp()).abs() < 1e-12);
+    // One contact, the post, wrapped clockwise (on the tether's right), entered from the anchor
+    // and left towards the robot along the tangents.
+    let c = t.contacts().unwrap();
+    assert_eq!(c.len(), 1);
+    assert!(c[0].obstacle == 0 && c[0].side == -1.0 && (c[0].wrap - got[0]).abs() < 1e-12, "{c:?}");
+    let tangent = |p: Vec2, x: Vec2| ((p - x).dot(p) / (p.norm() * (p - x).norm())).abs() < 0.02;
+    assert!(tangent(c[0].entry, hist[0]) && tangent(c[0].exit, hist[40]), "{c:?}");
+    assert!(c[0].dir_in.cross(c[0].entry - hist[0]).abs() < 1e-12);
     assert_eq!(TetherState::new(t.space().clone(), hist[0]).unwrap().wrap_angles(), vec![0.0], "no contact, no wrap");
+    assert_eq!(TetherState::from_path(t.space().clone(), &hist[..3]).unwrap().contacts(), Some(vec![]));
     // Round a box corner: the turn between the two straight pieces.
     let scene = Scene::new(Bounds::square(1.0), vec![Obstacle::rect(Vec2::new(0.0, 0.0), Vec2::new(0.2, 0.2))]);
     let space = Arc::new(FreeSpace::new(&scene).unwrap());
@@ -197,6 +206,10 @@ fn wrap_angles_are_the_arc_on_a_circle_and_the_turn_at_a_box_corner() {
     let want = d1.cross(d2).atan2(d1.dot(d2)).abs();
     let got = t.wrap_angles();
     assert!((got[0] - want).abs() < 1e-3, "{} vs {want}", got[0]);
+    // One contact, at the corner, clockwise.
+    let c = t.contacts().unwrap();
+    assert!(c.len() == 1 && c[0].side == -1.0 && c[0].entry.dist(c[0].exit) < 1e-3, "{c:?}");
+    assert!(c[0].exit.dist(Vec2::new(0.2, 0.2)) < 1e-3 && (c[0].wrap - got[0]).abs() < 1e-12, "{c:?}");
 }
 
 #[test]

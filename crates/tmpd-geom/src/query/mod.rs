@@ -4,11 +4,13 @@ mod point_box;
 mod point_circle;
 mod segment_box;
 mod segment_circle;
+mod tangent;
 
 pub use point_box::point_box;
 pub use point_circle::point_circle;
 pub use segment_box::{segment_box, segment_box_entry, segment_segment_distance};
 pub use segment_circle::{closest_param, point_segment_distance, segment_circle, segment_circle_entry};
+pub use tangent::{SmallHull, bitangent, convex_meeting};
 
 use crate::{Shape, Vec2};
 

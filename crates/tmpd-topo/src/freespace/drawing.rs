@@ -3,6 +3,7 @@
 //! chords that dip too deep split and bends that no longer wrap their obstacle dropped.
 
 use super::{FreeSpace, NONE};
+use crate::Contact;
 use std::sync::Arc;
 use tmpd_geom::{Shape, Vec2};
 
@@ -140,6 +141,44 @@ impl Finish<'_> {
     }
 }
 
+impl Finish<'_> {
+    /// The contacts, anchor first: each run of bends on one obstacle; `None` where a bend lies on
+    /// no obstacle, or a run turns both ways. Walked back from the robot; a bend in the persistent
+    /// part is the one its drawing summed (the difference of its obstacle's wraps after and
+    /// before it), so a long chain costs no arctangents.
+    fn contacts(&self) -> Option<Vec<Contact>> {
+        let chain =
+            std::iter::successors(Some(self.base), |b| b.parent.as_deref()).map(|b| (b.pt, b.on, Some(&b.wraps)));
+        let mut back = self.tail.iter().rev().map(|&(p, o)| (p, o, None)).chain(chain);
+        let mut out: Vec<Contact> = Vec::new();
+        let (Some(mut c), Some(mut b)) = (back.next(), back.next()) else { return Some(out) };
+        for a in back {
+            let on = b.1;
+            if on == NONE {
+                return None;
+            }
+            let side = (b.0 - a.0).cross(c.0 - b.0).signum();
+            let bend = match (c.2, b.2) {
+                (Some(wc), Some(wb)) => wc[on as usize] - wb[on as usize],
+                _ => bend_angle(a.0, b.0, c.0),
+            };
+            match out.last_mut() {
+                Some(run) if run.obstacle == on && c.1 == on => {
+                    if side != run.side && bend > 0.0 {
+                        return None;
+                    }
+                    run.wrap += bend;
+                    (run.entry, run.dir_in) = (b.0, b.0 - a.0);
+                }
+                _ => out.push(Contact { obstacle: on, side, wrap: bend, entry: b.0, dir_in: b.0 - a.0, exit: b.0 }),
+            }
+            (c, b) = (b, a);
+        }
+        out.reverse();
+        Some(out)
+    }
+}
+
 impl Stack for Drawn {
     fn last(&self) -> Vec2 {
         self.top.pt
@@ -208,16 +247,23 @@ impl FreeSpace {
     }
 
     /// The length and total wrap angle (per-obstacle angles summed in scene order) of the tether
-    /// drawn on from `from` through the vertices `ids` to `end`, and the point it comes to `end`
-    /// from (its last bend, or the anchor; `end` itself where it is the anchor), `from` left as
-    /// it is.
-    pub(crate) fn length_and_wrap_on(&self, from: &Drawn, ids: &[u32], end: Vec2) -> (f64, f64, Vec2) {
+    /// drawn on from `from` through the vertices `ids` to `end`, the point it comes to `end` from
+    /// (its last bend, or the anchor; `end` itself where it is the anchor), and with `contacts`
+    /// its contacts ([`Finish::contacts`]), `from` left as it is.
+    pub(crate) fn length_and_wrap_on(
+        &self,
+        from: &Drawn,
+        ids: &[u32],
+        end: Vec2,
+        contacts: bool,
+    ) -> (f64, f64, Vec2, Option<Vec<Contact>>) {
         let mut s = Finish { base: &from.top, tail: Vec::with_capacity(ids.len() + 4) };
         let mut prev = from.prev;
         self.draw_vertices(&mut s, &mut prev, ids);
         self.push_clear(&mut s, end, NONE, 0);
         let (length, wrap) = s.length_and_wrap();
-        (length, wrap, s.last_two().map_or(end, |(a, _, _)| a))
+        let contacts = if contacts { s.contacts() } else { None };
+        (length, wrap, s.last_two().map_or(end, |(a, _, _)| a), contacts)
     }
 
     /// The bends at vertices `ids`; `prev` is the obstacle of the vertex drawn before them.
