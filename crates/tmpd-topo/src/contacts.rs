@@ -232,6 +232,10 @@ impl ContactStacks {
     /// [`crate::TetherState::contacts`] gives them), to follow; `None` where its last piece
     /// does not leave the last contact's true shape along the drawn piece.
     pub fn start(&mut self, space: &FreeSpace, contacts: &[Contact], x: Vec2) -> Option<Followed> {
+        // A run that turns by nothing has no side to follow.
+        if contacts.iter().any(|c| c.wrap <= 0.0 || c.wrap.is_nan()) {
+            return None;
+        }
         let Some((&last, rest)) = contacts.split_last() else {
             return Some(Followed { top: None, x, below: NONE, wrap_below: 0.0 });
         };
@@ -293,10 +297,14 @@ impl ContactStacks {
                 None => (Shape::Circle { center: self.anchor, radius: 0.0 }, self.anchor, self.anchor),
             };
             let (u, v, e) = (x - at, to - next, to - x);
-            if u.norm2() < 1e-18 || v.norm2() < 1e-18 {
+            // A piece of no length, or NaN: no direction to follow.
+            if !(u.norm2() >= 1e-18 && v.norm2() >= 1e-18) {
                 return Part::Doubt;
             }
             let turned = atan2_approx(u.cross(v), u.dot(v));
+            if !turned.is_finite() {
+                return Part::Doubt;
+            }
             if turned.abs() > MAX_TURN {
                 return Part::Split;
             }
