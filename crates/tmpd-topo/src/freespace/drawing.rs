@@ -139,9 +139,7 @@ impl Finish<'_> {
         }
         (length, wraps.iter().sum())
     }
-}
 
-impl Finish<'_> {
     /// The contacts, anchor first: each run of bends on one obstacle; `None` where a bend lies on
     /// no obstacle, or a run turns both ways. Walked back from the robot; a bend in the persistent
     /// part is the one its drawing summed (the difference of its obstacle's wraps after and
